@@ -1,0 +1,47 @@
+# Parameters of the collision-avoidance algorithm (Wan, Tang and Lao) and of the simulated world.
+# Units are given beside every value; angles are in degrees here and radians once loaded
+# (fwca_core.algorithm_config). "paper" cites the source paper, /work/shared/paper; "ALGORITHM.md"
+# is the project's close reading of it, which wins where the two disagree.
+
+rates:                     # Hz, how often each of the five modules runs (each on its own clock)
+  generation: 10.0         # maneuver generation, paper section 6 ("set at 10 Hz"); ALGORITHM.md
+  prediction: 10.0         # trajectory prediction, paper section 4 ("set to 10 Hz")
+  threat_management: 10.0  # threat management, paper section 5 (same cycle as prediction)
+  evaluation: 4.0          # maneuver evaluation, paper section 6 ("every 0.25 s")
+  activation: 10.0         # maneuver activation, ALGORITHM.md "Five modules"
+
+prediction:
+  horizon: 5.0             # s, planned-trajectory length, paper section 4 ("set to 5 s")
+  points: 50               # positions per planned trajectory, paper section 4; 0.1 s apart
+
+uncertainty:               # cone radius UD(dt) = a dt^2 + b dt, paper eq. 11
+  a: 0.425                 # m/s^2, paper section 4 and eq. 11
+  b: 1.19                  # m/s, paper section 4 and eq. 11
+
+# m, desired separation distance in MASD = DSD + sum of the two wing spans (paper eq. 9). The
+# paper's 60 m safe distance is 2 x 10.4 m spans + 2 x 10 m position lag + DSD, so DSD = 19.2 m
+# (ALGORITHM.md "Formulas"). A scenario's own dsd overrides it.
+dsd: 19.2
+
+# Threats kept by threat management, paper section 5 ("the three most imminent threats"): with
+# the host, up to 4 aircraft and 3^4 = 81 maneuver combinations in one evaluation (section 6).
+max_participants: 3
+
+# The maneuver pool, paper Table 1 and section 3. bank_increment_deg: deg, a change from the
+# current bank, not an absolute bank (ALGORITHM.md "Maneuver styles"). load_factor: g, the normal
+# load commanded; null holds the current one (Table 1 prints "0 g" for maintain, the text says
+# "the bank angle and g-loading are held constant"). The ids are what summary.json reports.
+maneuvers:
+  - {id: roll_pull_-90, bank_increment_deg: -90, load_factor: 5.0}  # Table 1, roll and pull
+  - {id: roll_pull_-60, bank_increment_deg: -60, load_factor: 5.0}  # Table 1, roll and pull
+  - {id: roll_pull_-30, bank_increment_deg: -30, load_factor: 5.0}  # Table 1, roll and pull
+  - {id: roll_pull_0, bank_increment_deg: 0, load_factor: 5.0}      # Table 1, pull (climb)
+  - {id: roll_pull_+30, bank_increment_deg: 30, load_factor: 5.0}   # Table 1, roll and pull
+  - {id: roll_pull_+60, bank_increment_deg: 60, load_factor: 5.0}   # Table 1, roll and pull
+  - {id: roll_pull_+90, bank_increment_deg: 90, load_factor: 5.0}   # Table 1, roll and pull
+  - {id: maintain, bank_increment_deg: 0, load_factor: null}        # Table 1: bank and g held
+  - {id: dive, bank_increment_deg: 0, load_factor: -0.5}            # Table 1: bank held, -0.5 g
+
+world:
+  integration_step: 0.01   # s, fixed step of the 6DOF integration (project choice: 100 Hz)
+  truth_rate: 50.0         # Hz, /<id>/truth publish rate; CONTRACT.md needs 10 Hz or faster

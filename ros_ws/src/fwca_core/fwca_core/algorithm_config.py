@@ -1,0 +1,265 @@
+"""The algorithm's parameters: module rates, prediction, uncertainty, MASD and the maneuver pool.
+
+Loaded from `config/algorithm.yaml` (angles in degrees there) into SI values (Hz, s, m, rad, g).
+The file is checked as strictly as a scenario file: every problem is reported at once, one
+message each, as `<file>: <field path>: <problem>`, and a ConfigError is raised.
+"""
+
+from dataclasses import dataclass
+import math
+from pathlib import Path
+import re
+
+from . import paths
+from .airframe import ConfigError
+from .scenario import _Checker, _describe, parse_yaml
+
+# Maneuver ids are reported in summary.json and on topics; '+' and '-' name the bank direction.
+MANEUVER_ID_PATTERN = re.compile(r'^[A-Za-z][A-Za-z0-9_+-]*$')
+# Maneuver generation offers three maneuvers per aircraft (paper section 3).
+MANEUVERS_OFFERED = 3
+# Evaluation scores 3^(N+1) combinations for N participants; 6 is already 2187 per step.
+MAX_PARTICIPANTS_LIMIT = 6
+# The normal load a commanded maneuver may ask for, g: beyond it a value is surely a typo.
+LOAD_FACTOR_LIMIT = 10.0
+# CONTRACT.md: true states are recorded at 10 Hz or faster.
+MIN_TRUTH_RATE_HZ = 10.0
+
+_LAYOUT = {
+    'rates': ('generation', 'prediction', 'threat_management', 'evaluation', 'activation'),
+    'prediction': ('horizon', 'points'),
+    'uncertainty': ('a', 'b'),
+    'dsd': None,
+    'max_participants': None,
+    'maneuvers': None,
+    'world': ('integration_step', 'truth_rate'),
+}
+_MANEUVER_KEYS = ('id', 'bank_increment_deg', 'load_factor')
+
+
+@dataclass(frozen=True)
+class ManeuverStyle:
+    """One maneuver of the pool (paper Table 1).
+
+    bank_increment_rad: rad, the change from the current bank angle (right wing down positive);
+    load_factor: g, the commanded normal load, or None to hold the current one (maintain).
+    """
+
+    id: str  # noqa: A003 - the maneuver's stable name, as reported in summary.json
+    bank_increment_rad: float
+    load_factor: float | None
+
+
+@dataclass(frozen=True)
+class AlgorithmConfig:
+    """The algorithm's parameters in SI units.
+
+    Rates in Hz for the five modules; prediction_horizon_s: s, length of a planned trajectory;
+    prediction_points: positions in it, evenly spaced, the last at the horizon; ud_a (m/s^2) and
+    ud_b (m/s): the uncertainty radius UD(dt) = ud_a dt^2 + ud_b dt (paper eq. 11); dsd_m: m, the
+    default desired separation distance of MASD (paper eq. 9); max_participants: threats kept per
+    aircraft (the aircraft itself not counted); maneuvers: the pool, in file order;
+    integration_step_s: s, the world's fixed step; truth_rate_hz: Hz, the truth publish rate.
+    """
+
+    generation_rate_hz: float
+    prediction_rate_hz: float
+    threat_rate_hz: float
+    evaluation_rate_hz: float
+    activation_rate_hz: float
+    prediction_horizon_s: float
+    prediction_points: int
+    ud_a: float
+    ud_b: float
+    dsd_m: float
+    max_participants: int
+    maneuvers: tuple[ManeuverStyle, ...]
+    integration_step_s: float
+    truth_rate_hz: float
+    source: Path
+
+    @property
+    def prediction_step_s(self):
+        """Return the time between two predicted positions, s."""
+        return self.prediction_horizon_s / self.prediction_points
+
+    @property
+    def maneuver_ids(self):
+        """Return the maneuver ids in pool order."""
+        return tuple(style.id for style in self.maneuvers)
+
+    def maneuver(self, maneuver_id):
+        """Return the ManeuverStyle of an id; raise KeyError for an id not in the pool."""
+        for style in self.maneuvers:
+            if style.id == maneuver_id:
+                return style
+        raise KeyError(maneuver_id)
+
+    def uncertainty_radius(self, dt_s):
+        """Return UD(dt) = a dt^2 + b dt in m for a look-ahead time in s (float or array)."""
+        return self.ud_a * dt_s ** 2 + self.ud_b * dt_s
+
+
+def default_algorithm_config_path():
+    """Return the project's config/algorithm.yaml."""
+    return paths.config_dir() / 'algorithm.yaml'
+
+
+def load_algorithm_config(path=None):
+    """Load and validate the algorithm's parameters (default: the project's config file).
+
+    Raise ConfigError listing every problem found, each naming the file, field and problem.
+    """
+    path = Path(path) if path is not None else default_algorithm_config_path()
+    where = str(path)
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        raise ConfigError([f'{where}: top level: cannot read: {error.strerror or error}']) \
+            from None
+    document, problems = parse_yaml(data, where)
+    if problems and document is None:
+        raise ConfigError(problems)
+    checker = _ConfigChecker(where, problems)
+    config = checker.config(document, path)
+    if checker.problems:
+        raise ConfigError(checker.problems)
+    return config
+
+
+class _ConfigChecker(_Checker):
+    """The scenario checker's type and range checks, applied to config/algorithm.yaml."""
+
+    def __init__(self, where, problems):
+        super().__init__(where, None, problems)
+        self._sections = {}
+
+    def section(self, name):
+        """Return a section's mapping, or {} when it is missing or was not a mapping."""
+        return self._sections.get(name) or {}
+
+    def positive(self, section, key):
+        """Return section.key as a number > 0, or None after reporting (or if it is missing)."""
+        doc = self.section(section)
+        if key not in doc:
+            return None
+        field = f'{section}.{key}'
+        return self.at_least(self.number(doc[key], field), field, 0.0, strict=True)
+
+    def integer(self, value, field, low, high):
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.report(field, f'must be an integer, got {_describe(value)}')
+            return None
+        if not low <= value <= high:
+            self.report(field, f'must be between {low} and {high}, got {value}')
+            return None
+        return value
+
+    def config(self, document, source):
+        doc = self.mapping(document, 'top level', tuple(_LAYOUT), ())
+        if doc is None:
+            return None
+        sections = {}
+        for section, keys in _LAYOUT.items():
+            if keys is not None and section in doc:
+                sections[section] = self.mapping(doc[section], section, keys, ())
+        self._sections = sections
+
+        step = self.positive('world', 'integration_step')
+        rates = {key: self.positive('rates', key) for key in _LAYOUT['rates']}
+        truth_rate = self.positive('world', 'truth_rate')
+        if truth_rate is not None and truth_rate < MIN_TRUTH_RATE_HZ:
+            self.report('world.truth_rate', f'must be >= {MIN_TRUTH_RATE_HZ:g} Hz '
+                                            f'(CONTRACT.md), got {truth_rate:g}')
+        if step is not None:
+            # Nothing can run more often than the world advances.
+            fastest = 1.0 / step
+            clocked = [(f'rates.{key}', rate) for key, rate in rates.items()]
+            clocked.append(('world.truth_rate', truth_rate))
+            for field, rate in clocked:
+                if rate is not None and rate > fastest * (1.0 + 1e-9):
+                    self.report(field, f'{rate:g} Hz is faster than the world step allows '
+                                       f'(1 / world.integration_step = {fastest:g} Hz)')
+
+        horizon = self.positive('prediction', 'horizon')
+        points = None
+        if 'points' in self.section('prediction'):
+            points = self.integer(self.section('prediction')['points'], 'prediction.points',
+                                  2, 10000)
+        ud = {}
+        for key in ('a', 'b'):
+            if key in self.section('uncertainty'):
+                field = f'uncertainty.{key}'
+                ud[key] = self.at_least(self.number(self.section('uncertainty')[key], field),
+                                        field, 0.0, strict=False)
+        dsd = None
+        if 'dsd' in doc:
+            dsd = self.at_least(self.number(doc['dsd'], 'dsd'), 'dsd', 0.0, strict=False)
+        participants = None
+        if 'max_participants' in doc:
+            participants = self.integer(doc['max_participants'], 'max_participants', 1,
+                                        MAX_PARTICIPANTS_LIMIT)
+        maneuvers = self.maneuvers(doc['maneuvers']) if 'maneuvers' in doc else None
+        if self.problems:
+            return None
+        return AlgorithmConfig(
+            generation_rate_hz=rates['generation'], prediction_rate_hz=rates['prediction'],
+            threat_rate_hz=rates['threat_management'], evaluation_rate_hz=rates['evaluation'],
+            activation_rate_hz=rates['activation'], prediction_horizon_s=horizon,
+            prediction_points=points, ud_a=ud['a'], ud_b=ud['b'], dsd_m=dsd,
+            max_participants=participants, maneuvers=maneuvers, integration_step_s=step,
+            truth_rate_hz=truth_rate, source=source)
+
+    def maneuvers(self, value):
+        if not isinstance(value, list):
+            self.report('maneuvers', f'must be a list of maneuvers, got {_describe(value)}')
+            return None
+        if len(value) < MANEUVERS_OFFERED:
+            self.report('maneuvers', f'at least {MANEUVERS_OFFERED} maneuvers are needed '
+                                     f'(generation offers {MANEUVERS_OFFERED}), got {len(value)}')
+        styles, first_seen = [], {}
+        for index, entry in enumerate(value):
+            prefix = f'maneuvers[{index}]'
+            doc = self.mapping(entry, prefix, _MANEUVER_KEYS, ())
+            if doc is None:
+                styles.append(None)
+                continue
+            ident = None
+            if 'id' in doc:
+                ident = self.string(doc['id'], f'{prefix}.id')
+                if ident is not None and not MANEUVER_ID_PATTERN.match(ident):
+                    self.report(f'{prefix}.id', f'{ident!r} is not a valid id: it must start '
+                                                f'with a letter and hold only letters, digits, '
+                                                f'_, + and -')
+                    ident = None
+                elif ident is not None and ident in first_seen:
+                    self.report(f'{prefix}.id', f'duplicate id {ident!r} (also '
+                                                f'maneuvers[{first_seen[ident]}].id)')
+                    ident = None
+                elif ident is not None:
+                    first_seen[ident] = index
+            bank = None
+            if 'bank_increment_deg' in doc:
+                field = f'{prefix}.bank_increment_deg'
+                bank = self.number(doc['bank_increment_deg'], field)
+                if bank is not None and not -180.0 <= bank <= 180.0:
+                    self.report(field, f'must be in [-180, 180] deg, got {bank:g}')
+                    bank = None
+            load_factor, load_ok = None, True
+            if doc.get('load_factor') is not None:
+                field = f'{prefix}.load_factor'
+                load_factor = self.number(doc['load_factor'], field)
+                if load_factor is not None and abs(load_factor) > LOAD_FACTOR_LIMIT:
+                    self.report(field, f'must be in [-{LOAD_FACTOR_LIMIT:g}, '
+                                       f'{LOAD_FACTOR_LIMIT:g}] g, got {load_factor:g}')
+                    load_factor = None
+                load_ok = load_factor is not None
+            if ident is None or bank is None or not load_ok or 'load_factor' not in doc:
+                styles.append(None)
+                continue
+            styles.append(ManeuverStyle(id=ident, bank_increment_rad=math.radians(bank),
+                                        load_factor=load_factor))
+        if any(style is None for style in styles):
+            return None
+        return tuple(styles)
+

@@ -1,0 +1,354 @@
+"""6DOF rigid-body dynamics of a fixed-wing aircraft, with its inner-loop autopilot.
+
+The model is the standard build-up from dimensionless coefficients (Stevens and Lewis, ch. 2-3):
+lift, drag and side force from alpha, beta, pitch rate and surfaces; rolling, pitching and yawing
+moments from beta, body rates and surfaces; thrust along the body x axis, lapsing with density;
+gravity; Euler's rotational equations with the Ixz product of inertia; quaternion attitude, so the
+loops that a 5 g pull becomes have no singularity. Lift saturates at CLmax / CLmin (stall) and
+thrust at the throttle limits.
+
+Frames inside the core's dynamics: NED for position (north, east, down, m) and FRD body axes
+(forward, right, down). The world converts to ENU/FLU at its edges.
+
+`closed_loop_derivative` is a pure function f(x, command, params) -> dx/dt of one aircraft: the
+autopilot that turns commands into surfaces is part of it, so a predicted trajectory and the true
+one use the same code. `step_rk4` integrates any number of aircraft (or predicted trajectories) at
+once; it is compiled with numba, because numpy's per-call overhead would dominate for 16 states
+(PLATFORM.md: 0.16 us a trajectory-step compiled, 130 us per numpy call).
+"""
+
+import math
+
+import numba
+import numpy as np
+
+from .airframe import (
+    P_AILERON_LIMIT, P_CD0, P_CL0, P_CL_AILERON, P_CL_ALPHA, P_CL_BETA, P_CL_ELEVATOR, P_CL_MAX,
+    P_CL_MIN, P_CL_P, P_CL_Q, P_CL_R, P_CL_RUDDER, P_CM0, P_CM_ALPHA, P_CM_ELEVATOR, P_CM_Q,
+    P_CN_AILERON, P_CN_BETA, P_CN_P, P_CN_R, P_CN_RUDDER, P_CY_BETA, P_CY_RUDDER,
+    P_ELEVATOR_LIMIT, P_INDUCED_DRAG_FACTOR, P_IXX, P_IXZ, P_IYY, P_IZZ, P_MASS,
+    P_MEAN_AERODYNAMIC_CHORD, P_RUDDER_LIMIT, P_STATIC_THRUST, P_THRUST_LAPSE_EXPONENT,
+    P_WING_AREA, P_WING_SPAN,
+)
+from .atmosphere import GRAVITY, LAPSE_RATE, SEA_LEVEL_TEMPERATURE, _DENSITY_EXPONENT
+
+# --- state vector x (per aircraft) ---
+X_NORTH, X_EAST, X_DOWN = 0, 1, 2          # position, NED, m
+X_U, X_V, X_W = 3, 4, 5                    # velocity in body FRD, m/s
+X_Q0, X_Q1, X_Q2, X_Q3 = 6, 7, 8, 9        # attitude quaternion body FRD -> NED, scalar first
+X_P, X_Q, X_R = 10, 11, 12                 # body rates, rad/s
+X_PITCH_BIAS = 13                          # autopilot integrator: load-factor bias, g
+X_ROLL_TO_GO = 14                          # maneuver mode: bank change still to roll, rad
+X_THROTTLE_INTEGRAL = 15                   # autothrottle integrator, throttle fraction
+STATE_SIZE = 16
+
+# --- command vector u (per aircraft) ---
+C_MODE = 0            # MODE_HOLD or MODE_MANEUVER
+C_HEADING = 1         # hold: heading, rad clockwise from north
+C_ALTITUDE = 2        # hold: altitude (up), m
+C_FLIGHT_PATH = 3     # hold: flight-path angle, rad (used when C_HOLD_CLIMB is 1)
+C_HOLD_CLIMB = 4      # hold: 1 to hold C_FLIGHT_PATH, 0 to hold C_ALTITUDE
+C_LOAD_FACTOR = 5     # maneuver: normal load factor, g
+C_SPEED = 6           # airspeed to hold with the throttle, m/s
+C_MAX_BANK = 7        # hold: largest bank a heading change may use, rad
+COMMAND_SIZE = 8
+
+MODE_HOLD = 0.0
+MODE_MANEUVER = 1.0
+
+# --- outputs (per aircraft), filled beside the derivative ---
+Y_AIRSPEED, Y_ALPHA, Y_BETA, Y_LOAD_FACTOR = 0, 1, 2, 3
+Y_BANK, Y_PITCH, Y_HEADING, Y_FLIGHT_PATH = 4, 5, 6, 7
+Y_ELEVATOR, Y_AILERON, Y_RUDDER, Y_THROTTLE, Y_THRUST = 8, 9, 10, 11, 12
+Y_DRAG, Y_LIFT = 13, 14
+OUTPUT_SIZE = 15
+
+# --- autopilot gains (tuned on the paper's UAV; see docs/physics.md) ---
+K_ALPHA = 1.5            # rad elevator per rad of alpha error
+K_PITCH_RATE = 0.5       # rad elevator per rad/s of pitch-rate error
+K_LOAD_INTEGRAL = 2.0    # 1/s: load-factor integrator gain in maneuvers
+K_GAMMA = 1.2            # 1/s: flight-path loop bandwidth in hold mode
+K_GAMMA_INTEGRAL = 0.3   # g/(rad s): flight-path integrator in hold mode
+K_ALTITUDE = 0.012       # rad of flight-path command per m of altitude error
+MAX_HOLD_CLIMB = 0.25    # rad: steepest climb/descent the altitude hold asks for
+K_HEADING = 2.0          # rad bank per rad heading error
+K_BANK = 2.5             # 1/s: roll-rate command per rad of bank error
+MAX_ROLL_RATE = 2.0      # rad/s: the roll-rate command's limit
+K_ROLL_RATE = 0.4        # rad aileron per rad/s of roll-rate error
+K_SIDESLIP = 1.5         # rad rudder per rad of sideslip
+K_YAW_RATE = 0.6         # rad rudder per rad/s of yaw-rate error
+K_SPEED = 0.08           # throttle per m/s of speed error
+K_SPEED_INTEGRAL = 0.02  # throttle per m of speed error
+HOLD_LOAD_LIMITS = (-1.0, 3.0)  # g: what the hold mode may ask for
+MIN_AIRSPEED = 1.0       # m/s: keeps the aerodynamic angles defined in a tail slide
+
+
+@numba.njit(cache=True, inline='always')
+def _density(altitude_m):
+    clamped = min(max(altitude_m, 0.0), 11000.0)
+    return 1.225 * (1.0 - LAPSE_RATE * clamped / SEA_LEVEL_TEMPERATURE) ** _DENSITY_EXPONENT
+
+
+@numba.njit(cache=True, inline='always')
+def _clip(value, low, high):
+    return min(max(value, low), high)
+
+
+@numba.njit(cache=True, inline='always')
+def _wrap_pi(angle):
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@numba.njit(cache=True)
+def closed_loop_derivative(x, u, prm, dx, y):
+    """Write dx/dt of one aircraft into `dx` and its outputs (Y_*) into `y`.
+
+    :param x: state (X_*), SI units, NED/FRD
+    :param u: command (C_*)
+    :param prm: airframe parameters (airframe.P_*)
+    """
+    mass = prm[P_MASS]
+    weight = mass * GRAVITY
+    span = prm[P_WING_SPAN]
+    chord = prm[P_MEAN_AERODYNAMIC_CHORD]
+    area = prm[P_WING_AREA]
+
+    q0, q1, q2, q3 = x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
+    # rotation matrix body -> NED
+    r11 = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
+    r12 = 2.0 * (q1 * q2 - q0 * q3)
+    r13 = 2.0 * (q1 * q3 + q0 * q2)
+    r21 = 2.0 * (q1 * q2 + q0 * q3)
+    r22 = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
+    r23 = 2.0 * (q2 * q3 - q0 * q1)
+    r31 = 2.0 * (q1 * q3 - q0 * q2)
+    r32 = 2.0 * (q2 * q3 + q0 * q1)
+    r33 = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+    bank = math.atan2(r32, r33)
+    pitch = math.asin(_clip(-r31, -1.0, 1.0))
+    heading = math.atan2(r21, r11) % (2.0 * math.pi)
+
+    bu, bv, bw = x[X_U], x[X_V], x[X_W]
+    p, q, r = x[X_P], x[X_Q], x[X_R]
+    airspeed = max(math.sqrt(bu * bu + bv * bv + bw * bw), MIN_AIRSPEED)
+    alpha = math.atan2(bw, bu)
+    beta = math.asin(_clip(bv / airspeed, -1.0, 1.0))
+    v_north = r11 * bu + r12 * bv + r13 * bw
+    v_east = r21 * bu + r22 * bv + r23 * bw
+    v_down = r31 * bu + r32 * bv + r33 * bw
+    flight_path = math.asin(_clip(-v_down / airspeed, -1.0, 1.0))
+    altitude = -x[X_DOWN]
+    rho = _density(altitude)
+    qbar = 0.5 * rho * airspeed * airspeed
+    qbar_s = max(qbar * area, 1e-6)
+    rate_scale_lon = chord / (2.0 * airspeed)
+    rate_scale_lat = span / (2.0 * airspeed)
+    cl_lift_slope = prm[P_CL_ALPHA]
+
+    # ---------------- autopilot: commands -> surfaces ----------------
+    mode = u[C_MODE]
+    cos_bank = math.cos(bank)
+    if mode == MODE_HOLD:
+        if u[C_HOLD_CLIMB] > 0.5:
+            gamma_cmd = u[C_FLIGHT_PATH]
+        else:
+            gamma_cmd = _clip(K_ALTITUDE * (u[C_ALTITUDE] - altitude),
+                              -MAX_HOLD_CLIMB, MAX_HOLD_CLIMB)
+        load_cmd = (math.cos(gamma_cmd) / max(cos_bank, 0.3)
+                    + airspeed / GRAVITY * K_GAMMA * (gamma_cmd - flight_path))
+        load_cmd = _clip(load_cmd, HOLD_LOAD_LIMITS[0], HOLD_LOAD_LIMITS[1])
+        bank_cmd = _clip(K_HEADING * _wrap_pi(u[C_HEADING] - heading), -u[C_MAX_BANK],
+                         u[C_MAX_BANK])
+        roll_rate_cmd = _clip(K_BANK * _wrap_pi(bank_cmd - bank), -MAX_ROLL_RATE, MAX_ROLL_RATE)
+    else:
+        gamma_cmd = flight_path
+        load_cmd = u[C_LOAD_FACTOR]
+        roll_rate_cmd = _clip(K_BANK * x[X_ROLL_TO_GO], -MAX_ROLL_RATE, MAX_ROLL_RATE)
+
+    # Pitch: invert the lift curve for the alpha that gives the load factor (+ integrator bias).
+    cl_cmd = (load_cmd + x[X_PITCH_BIAS]) * weight / qbar_s
+    # The steady pitch rate of the load factor the wing can actually give (stall-limited).
+    load_reachable = _clip(load_cmd, prm[P_CL_MIN] * qbar_s / weight, prm[P_CL_MAX] * qbar_s / weight)
+    pitch_rate_ss = GRAVITY * (load_reachable - math.cos(pitch) * cos_bank) / airspeed
+    alpha_max = (prm[P_CL_MAX] - prm[P_CL0]) / cl_lift_slope
+    alpha_min = (prm[P_CL_MIN] - prm[P_CL0]) / cl_lift_slope
+    alpha_cmd_raw = (cl_cmd - prm[P_CL0] - prm[P_CL_Q] * pitch_rate_ss * rate_scale_lon) \
+        / cl_lift_slope
+    alpha_cmd = _clip(alpha_cmd_raw, alpha_min, alpha_max)
+    elevator_trim = -(prm[P_CM0] + prm[P_CM_ALPHA] * alpha_cmd
+                      + prm[P_CM_Q] * pitch_rate_ss * rate_scale_lon) / prm[P_CM_ELEVATOR]
+    elevator = elevator_trim + K_ALPHA * (alpha - alpha_cmd) + K_PITCH_RATE * (q - pitch_rate_ss)
+    elevator = _clip(elevator, -prm[P_ELEVATOR_LIMIT], prm[P_ELEVATOR_LIMIT])
+
+    # Roll: track a roll-rate command about the velocity vector (stability axis).
+    # Rolling about the velocity vector at high alpha needs body yaw rate r = p tan(alpha), else
+    # alpha turns into sideslip; the turn itself adds g sin(bank) cos(pitch) / V.
+    cos_alpha, sin_alpha = math.cos(alpha), math.sin(alpha)
+    body_roll_rate_cmd = roll_rate_cmd * cos_alpha
+    yaw_rate_cmd = roll_rate_cmd * sin_alpha \
+        + GRAVITY * math.sin(bank) * math.cos(pitch) / airspeed * cos_alpha
+    aileron_ff = -(prm[P_CL_P] * body_roll_rate_cmd + prm[P_CL_R] * yaw_rate_cmd) \
+        * rate_scale_lat / prm[P_CL_AILERON]
+    stability_roll_rate = p * cos_alpha + r * sin_alpha
+    aileron = aileron_ff + K_ROLL_RATE * (roll_rate_cmd - stability_roll_rate)
+    aileron = _clip(aileron, -prm[P_AILERON_LIMIT], prm[P_AILERON_LIMIT])
+    # Yaw: fly the coordinated yaw rate and null the sideslip; Cn_rudder < 0, so positive rudder
+    # yaws the nose left.
+    rudder_ff = -(prm[P_CN_R] * yaw_rate_cmd + prm[P_CN_P] * body_roll_rate_cmd) \
+        * rate_scale_lat / prm[P_CN_RUDDER]
+    rudder = rudder_ff - K_SIDESLIP * beta - K_YAW_RATE * (yaw_rate_cmd - r)
+    rudder = _clip(rudder, -prm[P_RUDDER_LIMIT], prm[P_RUDDER_LIMIT])
+    # Speed: PI autothrottle.
+    speed_error = u[C_SPEED] - airspeed
+    throttle_raw = x[X_THROTTLE_INTEGRAL] + K_SPEED * speed_error
+    throttle = _clip(throttle_raw, 0.0, 1.0)
+
+    # ---------------- aerodynamics and propulsion ----------------
+    cl = prm[P_CL0] + cl_lift_slope * alpha + prm[P_CL_Q] * q * rate_scale_lon \
+        + prm[P_CL_ELEVATOR] * elevator
+    cl = _clip(cl, prm[P_CL_MIN], prm[P_CL_MAX])  # stall
+    cd = prm[P_CD0] + prm[P_INDUCED_DRAG_FACTOR] * cl * cl
+    cy = prm[P_CY_BETA] * beta + prm[P_CY_RUDDER] * rudder
+    c_roll = (prm[P_CL_BETA] * beta + prm[P_CL_P] * p * rate_scale_lat
+              + prm[P_CL_R] * r * rate_scale_lat + prm[P_CL_AILERON] * aileron
+              + prm[P_CL_RUDDER] * rudder)
+    c_pitch = (prm[P_CM0] + prm[P_CM_ALPHA] * alpha + prm[P_CM_Q] * q * rate_scale_lon
+               + prm[P_CM_ELEVATOR] * elevator)
+    c_yaw = (prm[P_CN_BETA] * beta + prm[P_CN_P] * p * rate_scale_lat
+             + prm[P_CN_R] * r * rate_scale_lat + prm[P_CN_AILERON] * aileron
+             + prm[P_CN_RUDDER] * rudder)
+    lift = qbar_s * cl
+    drag = qbar_s * cd
+    side = qbar_s * cy
+    # Drag along -velocity; lift normal to velocity in the plane of velocity and body z.
+    ev_x, ev_y, ev_z = bu / airspeed, bv / airspeed, bw / airspeed
+    lift_x, lift_y, lift_z = ev_z * ev_x, ev_z * ev_y, ev_z * ev_z - 1.0
+    lift_norm = math.sqrt(lift_x * lift_x + lift_y * lift_y + lift_z * lift_z)
+    if lift_norm > 1e-9:
+        lift_x, lift_y, lift_z = lift_x / lift_norm, lift_y / lift_norm, lift_z / lift_norm
+    thrust = throttle * prm[P_STATIC_THRUST] * (rho / 1.225) ** prm[P_THRUST_LAPSE_EXPONENT]
+    aero_x = -drag * ev_x + lift * lift_x
+    aero_y = -drag * ev_y + lift * lift_y + side
+    aero_z = -drag * ev_z + lift * lift_z
+    force_x = aero_x + thrust + weight * r31
+    force_y = aero_y + weight * r32
+    force_z = aero_z + weight * r33
+    load_factor = -aero_z / weight
+
+    # ---------------- rigid body ----------------
+    dx[X_NORTH] = v_north
+    dx[X_EAST] = v_east
+    dx[X_DOWN] = v_down
+    dx[X_U] = r * bv - q * bw + force_x / mass
+    dx[X_V] = p * bw - r * bu + force_y / mass
+    dx[X_W] = q * bu - p * bv + force_z / mass
+    dx[X_Q0] = 0.5 * (-q1 * p - q2 * q - q3 * r)
+    dx[X_Q1] = 0.5 * (q0 * p + q2 * r - q3 * q)
+    dx[X_Q2] = 0.5 * (q0 * q - q1 * r + q3 * p)
+    dx[X_Q3] = 0.5 * (q0 * r + q1 * q - q2 * p)
+    ixx, iyy, izz, ixz = prm[P_IXX], prm[P_IYY], prm[P_IZZ], prm[P_IXZ]
+    moment_l = qbar_s * span * c_roll
+    moment_m = qbar_s * chord * c_pitch
+    moment_n = qbar_s * span * c_yaw
+    gamma_i = ixx * izz - ixz * ixz
+    c1 = ((iyy - izz) * izz - ixz * ixz) / gamma_i
+    c2 = ((ixx - iyy + izz) * ixz) / gamma_i
+    c3 = izz / gamma_i
+    c4 = ixz / gamma_i
+    c5 = (izz - ixx) / iyy
+    c6 = ixz / iyy
+    c7 = 1.0 / iyy
+    c8 = (ixx * (ixx - iyy) + ixz * ixz) / gamma_i
+    c9 = ixx / gamma_i
+    dx[X_P] = (c1 * r + c2 * p) * q + c3 * moment_l + c4 * moment_n
+    dx[X_Q] = c5 * p * r - c6 * (p * p - r * r) + c7 * moment_m
+    dx[X_R] = (c8 * p - c2 * r) * q + c4 * moment_l + c9 * moment_n
+
+    # ---------------- autopilot states ----------------
+    stalled = alpha_cmd != alpha_cmd_raw
+    if mode == MODE_HOLD:
+        bias_rate = K_GAMMA_INTEGRAL * (gamma_cmd - flight_path)
+    else:
+        bias_rate = K_LOAD_INTEGRAL * (load_cmd - load_factor)
+    if stalled and bias_rate * (alpha_cmd_raw - alpha_cmd) > 0.0:
+        bias_rate = 0.0  # anti-windup: the wing cannot give more
+    dx[X_PITCH_BIAS] = bias_rate
+    dx[X_ROLL_TO_GO] = -stability_roll_rate if mode == MODE_MANEUVER else 0.0
+    saturated = throttle != throttle_raw
+    dx[X_THROTTLE_INTEGRAL] = 0.0 if saturated and throttle_raw * speed_error > 0.0 \
+        else K_SPEED_INTEGRAL * speed_error
+
+    y[Y_AIRSPEED] = airspeed
+    y[Y_ALPHA] = alpha
+    y[Y_BETA] = beta
+    y[Y_LOAD_FACTOR] = load_factor
+    y[Y_BANK] = bank
+    y[Y_PITCH] = pitch
+    y[Y_HEADING] = heading
+    y[Y_FLIGHT_PATH] = flight_path
+    y[Y_ELEVATOR] = elevator
+    y[Y_AILERON] = aileron
+    y[Y_RUDDER] = rudder
+    y[Y_THROTTLE] = throttle
+    y[Y_THRUST] = thrust
+    y[Y_DRAG] = drag
+    y[Y_LIFT] = lift
+
+
+@numba.njit(cache=True)
+def step_rk4(states, commands, params, dt, steps):
+    """Advance every row of `states` by `steps` RK4 steps of `dt` seconds, in place.
+
+    :param states: (N, STATE_SIZE) float64, modified in place
+    :param commands: (N, COMMAND_SIZE) float64, held constant over the steps
+    :param params: (N, PARAMETER_COUNT) float64, each row one aircraft's airframe
+    """
+    n = states.shape[0]
+    k1 = np.empty(STATE_SIZE)
+    k2 = np.empty(STATE_SIZE)
+    k3 = np.empty(STATE_SIZE)
+    k4 = np.empty(STATE_SIZE)
+    tmp = np.empty(STATE_SIZE)
+    y = np.empty(OUTPUT_SIZE)
+    for i in range(n):
+        x = states[i]
+        u = commands[i]
+        prm = params[i]
+        for _ in range(steps):
+            closed_loop_derivative(x, u, prm, k1, y)
+            for j in range(STATE_SIZE):
+                tmp[j] = x[j] + 0.5 * dt * k1[j]
+            closed_loop_derivative(tmp, u, prm, k2, y)
+            for j in range(STATE_SIZE):
+                tmp[j] = x[j] + 0.5 * dt * k2[j]
+            closed_loop_derivative(tmp, u, prm, k3, y)
+            for j in range(STATE_SIZE):
+                tmp[j] = x[j] + dt * k3[j]
+            closed_loop_derivative(tmp, u, prm, k4, y)
+            for j in range(STATE_SIZE):
+                x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            norm = math.sqrt(x[X_Q0] ** 2 + x[X_Q1] ** 2 + x[X_Q2] ** 2 + x[X_Q3] ** 2)
+            for j in range(X_Q0, X_Q3 + 1):
+                x[j] /= norm
+
+
+@numba.njit(cache=True)
+def outputs(states, commands, params):
+    """Return the (N, OUTPUT_SIZE) outputs (airspeed, alpha, load factor, ...) of every row."""
+    n = states.shape[0]
+    out = np.empty((n, OUTPUT_SIZE))
+    dx = np.empty(STATE_SIZE)
+    for i in range(n):
+        closed_loop_derivative(states[i], commands[i], params[i], dx, out[i])
+    return out
+
+
+@numba.njit(cache=True)
+def derivatives(states, commands, params):
+    """Return the (N, STATE_SIZE) state derivatives of every row (for trim and tests)."""
+    n = states.shape[0]
+    out = np.empty((n, STATE_SIZE))
+    y = np.empty(OUTPUT_SIZE)
+    for i in range(n):
+        closed_loop_derivative(states[i], commands[i], params[i], out[i], y)
+    return out

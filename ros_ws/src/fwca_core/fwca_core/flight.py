@@ -1,0 +1,143 @@
+"""Between the dynamics and the world: trim, commands, and frame conversions (NED/FRD <-> ENU/FLU).
+
+Scenario files and ROS topics speak ENU (x east, y north, z up) and FLU body axes; the dynamics
+speak NED and FRD. Every conversion between them is here.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
+
+from . import dynamics as dyn
+
+# NED <-> ENU swaps the horizontal axes and flips z; FRD <-> FLU flips y and z.
+_ENU_FROM_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+_FRD_FROM_FLU = np.diag([1.0, -1.0, -1.0])
+DEFAULT_MAX_BANK = math.radians(60.0)  # rad: bank limit of a commanded heading change
+
+
+@dataclass(frozen=True)
+class AutopilotCommand:
+    """What an aircraft is told to fly; the world turns it into a dynamics command row.
+
+    mode 'hold': heading (rad, clockwise from north) and altitude (m, up), or a climb angle
+    (flight_path, rad) when hold_climb is true. mode 'maneuver': roll by bank_increment (rad)
+    from the present bank, then track load_factor (g); load_factor None holds the present one.
+    """
+
+    mode: str
+    heading: float = 0.0
+    altitude: float = 0.0
+    flight_path: float = 0.0
+    hold_climb: bool = False
+    bank_increment: float = 0.0
+    load_factor: float | None = None
+    maneuver: str = ''
+    max_bank: float = DEFAULT_MAX_BANK
+
+
+def quaternion_ned_from_euler(bank, pitch, heading):
+    """Return the scalar-first quaternion body FRD -> NED of aerospace Euler angles (rad)."""
+    x, y, z, w = Rotation.from_euler('ZYX', [heading, pitch, bank]).as_quat()
+    return np.array([w, x, y, z])
+
+
+def enu_from_ned(vectors):
+    """Convert (..., 3) NED vectors to ENU."""
+    return np.asarray(vectors) @ _ENU_FROM_NED.T
+
+
+def ned_from_enu(vectors):
+    """Convert (..., 3) ENU vectors to NED."""
+    return np.asarray(vectors) @ _ENU_FROM_NED.T  # the swap is its own inverse
+
+
+def truth_enu(states):
+    """Return (position ENU m, velocity ENU m/s, quaternion xyzw FLU->ENU, body rates FLU rad/s).
+
+    :param states: (N, STATE_SIZE) dynamics states
+    """
+    quat_ned = states[:, dyn.X_Q0:dyn.X_Q3 + 1]
+    rotation_ned_frd = Rotation.from_quat(quat_ned[:, [1, 2, 3, 0]])
+    velocity_body = states[:, dyn.X_U:dyn.X_W + 1]
+    velocity_ned = rotation_ned_frd.apply(velocity_body)
+    matrices = _ENU_FROM_NED @ rotation_ned_frd.as_matrix() @ _FRD_FROM_FLU
+    orientation = Rotation.from_matrix(matrices).as_quat()
+    rates_flu = states[:, dyn.X_P:dyn.X_R + 1] * np.array([1.0, -1.0, -1.0])
+    position = enu_from_ned(states[:, dyn.X_NORTH:dyn.X_DOWN + 1])
+    return position, enu_from_ned(velocity_ned), orientation, rates_flu
+
+
+def command_row(command, state, params):
+    """Return the dynamics command row for an AutopilotCommand, and the state it resets.
+
+    A maneuver starts rolling from the bank of the moment (X_ROLL_TO_GO) and, for 'maintain',
+    takes the load factor of the moment; a mode change restarts the pitch integrator.
+    """
+    row = np.zeros(dyn.COMMAND_SIZE)
+    new_state = state.copy()
+    out = dyn.outputs(state[None, :], np.zeros((1, dyn.COMMAND_SIZE)), params[None, :])[0]
+    row[dyn.C_SPEED] = np.nan  # filled by the caller from the aircraft's cruise speed
+    row[dyn.C_MAX_BANK] = command.max_bank
+    if command.mode == 'hold':
+        row[dyn.C_MODE] = dyn.MODE_HOLD
+        row[dyn.C_HEADING] = command.heading
+        row[dyn.C_ALTITUDE] = command.altitude
+        row[dyn.C_FLIGHT_PATH] = command.flight_path
+        row[dyn.C_HOLD_CLIMB] = 1.0 if command.hold_climb else 0.0
+        new_state[dyn.X_ROLL_TO_GO] = 0.0
+    elif command.mode == 'maneuver':
+        row[dyn.C_MODE] = dyn.MODE_MANEUVER
+        load = out[dyn.Y_LOAD_FACTOR] if command.load_factor is None else command.load_factor
+        row[dyn.C_LOAD_FACTOR] = load
+        new_state[dyn.X_ROLL_TO_GO] = command.bank_increment
+    else:
+        raise ValueError(f'unknown autopilot mode {command.mode!r}')
+    new_state[dyn.X_PITCH_BIAS] = 0.0
+    return row, new_state
+
+
+def trim(params, position_enu, heading, horizontal_speed, climb_rate=0.0, bank=0.0):
+    """Return (state, command row) of steady straight flight: every derivative but position zero.
+
+    :param params: airframe vector (Airframe.vector)
+    :param position_enu: m, ENU
+    :param heading: rad clockwise from north
+    :param horizontal_speed: m/s along the heading
+    :param climb_rate: m/s up
+    :param bank: rad; the trim is wings level when 0 (otherwise approximate, the hold rolls out)
+    """
+    airspeed = math.hypot(horizontal_speed, climb_rate)
+    flight_path = math.atan2(climb_rate, horizontal_speed)
+    position_ned = ned_from_enu(np.asarray(position_enu, dtype=float))
+    command = np.zeros(dyn.COMMAND_SIZE)
+    command[dyn.C_MODE] = dyn.MODE_HOLD
+    command[dyn.C_HEADING] = heading
+    command[dyn.C_ALTITUDE] = position_enu[2]
+    command[dyn.C_FLIGHT_PATH] = flight_path
+    command[dyn.C_HOLD_CLIMB] = 1.0 if climb_rate != 0.0 else 0.0
+    command[dyn.C_SPEED] = airspeed
+    command[dyn.C_MAX_BANK] = DEFAULT_MAX_BANK
+
+    def build(unknowns):
+        alpha, bias, throttle = unknowns
+        state = np.zeros(dyn.STATE_SIZE)
+        state[dyn.X_NORTH:dyn.X_DOWN + 1] = position_ned
+        state[dyn.X_U] = airspeed * math.cos(alpha)
+        state[dyn.X_W] = airspeed * math.sin(alpha)
+        state[dyn.X_Q0:dyn.X_Q3 + 1] = quaternion_ned_from_euler(bank, alpha + flight_path,
+                                                                 heading)
+        state[dyn.X_PITCH_BIAS] = bias
+        state[dyn.X_THROTTLE_INTEGRAL] = throttle
+        return state
+
+    def residual(unknowns):
+        d = dyn.derivatives(build(unknowns)[None, :], command[None, :], params[None, :])[0]
+        return [d[dyn.X_U], d[dyn.X_W], d[dyn.X_Q] * 10.0]
+
+    solution = least_squares(residual, [0.05, 0.0, 0.3], xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    state = build(solution.x)
+    return state, command

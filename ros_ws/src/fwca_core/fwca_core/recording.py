@@ -1,0 +1,87 @@
+"""Read a run's MCAP recording without ROS: its metadata and each aircraft's true track.
+
+Messages are decoded from the schemas embedded in the file (mcap-ros2-support), so any recording
+of the contract's shape can be read on a machine with no ROS at all.
+"""
+
+from dataclasses import dataclass
+import json
+from pathlib import Path
+
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+import numpy as np
+
+RUN_METADATA = 'fwca_run'  # metadata record the recorder writes: scenario name, ids, duration...
+TRUTH_TYPE = 'nav_msgs/msg/Odometry'
+
+
+class RecordingError(ValueError):
+    """The recording is missing, unreadable or lacks what a summary needs."""
+
+
+@dataclass(frozen=True)
+class TruthTracks:
+    """Every aircraft's sampled true position: times (T,) s and positions (T, N, 3) ENU m."""
+
+    ids: list
+    times: np.ndarray
+    positions: np.ndarray
+
+
+def read_metadata(path):
+    """Return the run metadata dict (values JSON-decoded) of a recording, or {} if it has none."""
+    with open(path, 'rb') as stream:
+        reader = make_reader(stream)
+        for record in reader.iter_metadata():
+            if record.name == RUN_METADATA:
+                return {key: json.loads(value) for key, value in record.metadata.items()}
+    return {}
+
+
+def read_truth(path, ids=None):
+    """Return the TruthTracks of a recording, from its `/<id>/truth` Odometry topics.
+
+    Only instants at which every aircraft has a sample are kept (the world publishes them
+    together; a recording cut short by a crash may end with a partial instant).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise RecordingError(f'{path}: no such recording')
+    samples = {}
+    try:
+        with open(path, 'rb') as stream:
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            summary = reader.get_summary()
+            channels = summary.channels.values() if summary else []
+            topics = [c.topic for c in channels if c.topic.endswith('/truth')]
+            for _, channel, _, odometry in reader.iter_decoded_messages(topics=topics or None):
+                if not channel.topic.endswith('/truth'):
+                    continue
+                aircraft_id = channel.topic.strip('/').split('/')[0]
+                stamp = odometry.header.stamp
+                t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+                p = odometry.pose.pose.position
+                samples.setdefault(aircraft_id, {})[t_ns] = (p.x, p.y, p.z)
+    except Exception as error:  # mcap raises several types for a damaged file
+        raise RecordingError(f'{path}: cannot read the recording: {error}') from None
+    if ids is None:
+        ids = sorted(samples)
+    missing = [i for i in ids if i not in samples]
+    if missing or len(ids) < 2:
+        raise RecordingError(f'{path}: no /<id>/truth samples for {", ".join(missing) or "2 aircraft"}')
+    common = sorted(set.intersection(*(set(samples[i]) for i in ids)))
+    if not common:
+        raise RecordingError(f'{path}: the aircraft have no sample time in common')
+    times = np.array(common, dtype=np.int64) / 1e9
+    positions = np.array([[samples[i][t] for i in ids] for t in common], dtype=float)
+    return TruthTracks(list(ids), times, positions)
+
+
+def wall_time_span(path):
+    """Return the wall-clock span of a recording (last minus first log time), s."""
+    with open(path, 'rb') as stream:
+        statistics = make_reader(stream).get_summary().statistics
+    if statistics is None or statistics.message_count == 0:
+        return 0.0
+    return (statistics.message_end_time - statistics.message_start_time) / 1e9

@@ -1,0 +1,104 @@
+"""The simulated world: every aircraft of a scenario, integrated together on one timeline.
+
+Pure Python + numpy; the ROS `world` node and the in-process engine both drive this class.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from . import dynamics as dyn
+from .airframe import airframe_path, load_airframe, PARAMETER_COUNT
+from .flight import AutopilotCommand, command_row, trim, truth_enu
+
+DEFAULT_STEP = 0.01  # s: integration step of the world
+
+
+@dataclass(frozen=True)
+class Truth:
+    """True state of every aircraft at one instant: arrays of shape (N, ...), ENU/FLU, SI."""
+
+    time: float
+    position: np.ndarray
+    velocity: np.ndarray
+    orientation: np.ndarray  # quaternion x, y, z, w: body FLU -> map ENU
+    angular_velocity: np.ndarray  # rad/s, body FLU
+    outputs: np.ndarray  # dynamics.Y_* columns
+
+
+class World:
+    """Integrates all aircraft of a scenario with a fixed step and applies their commands.
+
+    :param scenario: a loaded fwca_core.scenario.Scenario
+    :param config_dir: where config/airframes/ lives
+    :param step: integration step, s
+    """
+
+    def __init__(self, scenario, config_dir, step=DEFAULT_STEP):
+        self.scenario = scenario
+        self.ids = [spec.id for spec in scenario.aircraft]
+        self.index = {aircraft_id: i for i, aircraft_id in enumerate(self.ids)}
+        self.step_size = float(step)
+        self.steps_taken = 0
+        self.airframes = {}
+        count = len(scenario.aircraft)
+        self.states = np.zeros((count, dyn.STATE_SIZE))
+        self.commands = np.zeros((count, dyn.COMMAND_SIZE))
+        self.params = np.zeros((count, PARAMETER_COUNT))
+        self.cruise_speed = np.zeros(count)
+        self.active_maneuver = [''] * count
+        for i, spec in enumerate(scenario.aircraft):
+            airframe = self._airframe(config_dir, spec.type)
+            self.params[i] = airframe.vector
+            self.states[i], self.commands[i] = trim(
+                self.params[i], spec.position_enu, math.radians(spec.heading_deg), spec.speed,
+                spec.climb_rate, math.radians(spec.bank_deg))
+            self.cruise_speed[i] = self.commands[i, dyn.C_SPEED]
+        self.initial_commands = self.commands.copy()
+        # Scripted pilot inputs, applied when simulated time reaches them: (step, index, heading).
+        self._events = sorted(
+            (round(event.t / self.step_size), i, math.radians(event.heading_deg))
+            for i, spec in enumerate(scenario.aircraft) for event in spec.events)
+
+    def _airframe(self, config_dir, airframe_type):
+        if airframe_type not in self.airframes:
+            self.airframes[airframe_type] = load_airframe(airframe_path(config_dir, airframe_type))
+        return self.airframes[airframe_type]
+
+    @property
+    def time(self):
+        """Simulated time, s (an integer count of steps, so it never drifts)."""
+        return self.steps_taken * self.step_size
+
+    def apply_command(self, aircraft_id, command):
+        """Make one aircraft fly an AutopilotCommand from now on."""
+        i = self.index[aircraft_id]
+        row, self.states[i] = command_row(command, self.states[i], self.params[i])
+        row[dyn.C_SPEED] = self.cruise_speed[i]
+        if command.mode == 'hold' and not command.hold_climb and command.altitude == 0.0:
+            # A hold without an altitude keeps the scenario's climb angle or altitude.
+            row[dyn.C_ALTITUDE] = self.initial_commands[i, dyn.C_ALTITUDE]
+            row[dyn.C_FLIGHT_PATH] = self.initial_commands[i, dyn.C_FLIGHT_PATH]
+            row[dyn.C_HOLD_CLIMB] = self.initial_commands[i, dyn.C_HOLD_CLIMB]
+        self.commands[i] = row
+        self.active_maneuver[i] = command.maneuver if command.mode == 'maneuver' else ''
+
+    def _apply_due_events(self):
+        while self._events and self._events[0][0] <= self.steps_taken:
+            _, i, heading = self._events.pop(0)
+            self.apply_command(self.ids[i], AutopilotCommand(mode='hold', heading=heading))
+
+    def advance(self, steps=1):
+        """Integrate `steps` fixed steps, applying scripted events at their times."""
+        for _ in range(steps):
+            self._apply_due_events()
+            dyn.step_rk4(self.states, self.commands, self.params, self.step_size, 1)
+            self.steps_taken += 1
+        self._apply_due_events()
+
+    def truth(self):
+        """Return the Truth of every aircraft now."""
+        position, velocity, orientation, rates = truth_enu(self.states)
+        outputs = dyn.outputs(self.states, self.commands, self.params)
+        return Truth(self.time, position, velocity, orientation, rates, outputs)

@@ -1,0 +1,1 @@
+"""fwca ROS 2 nodes: thin wrappers that convert messages, own timers, QoS and parameters."""

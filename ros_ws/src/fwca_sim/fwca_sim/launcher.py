@@ -1,0 +1,98 @@
+"""Starting, watching and stopping the graph's processes (there is no `ros2 launch` here).
+
+Every child gets SIGTERM if this process dies (PR_SET_PDEATHSIG), so none outlives the run.
+"""
+
+import ctypes
+import os
+from pathlib import Path
+import signal
+import subprocess
+import time
+
+PR_SET_PDEATHSIG = 1
+
+
+def executables_dir():
+    """Return the folder holding the installed node executables (install/lib/fwca_sim)."""
+    override = os.environ.get('FWCA_EXECUTABLES')
+    if override:
+        return Path(override)
+    from fwca_core.paths import project_root
+    return project_root() / 'ros_ws' / 'install' / 'lib' / 'fwca_sim'
+
+
+def _die_with_parent():
+    libc = ctypes.CDLL('libc.so.6', use_errno=True)
+    libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def ros_args(parameters):
+    """Return `--ros-args -p name:=value ...` for a dict of node parameters."""
+    args = ['--ros-args']
+    for name, value in parameters.items():
+        if isinstance(value, bool):
+            text = 'true' if value else 'false'
+        elif isinstance(value, (list, tuple)):
+            text = '[' + ','.join(f"'{v}'" for v in value) + ']'
+        elif isinstance(value, str):
+            text = f"'{value}'" if value else "''"
+        else:
+            text = repr(value)
+        args += ['-p', f'{name}:={text}']
+    return args
+
+
+class Process:
+    """One node process of the graph."""
+
+    def __init__(self, name, executable, parameters, log_dir, env=None):
+        self.name = name
+        command = [str(executables_dir() / executable)] + ros_args(parameters)
+        self.log_path = Path(log_dir) / f'{name}.log'
+        self._log = open(self.log_path, 'wb')
+        self.popen = subprocess.Popen(command, stdout=self._log, stderr=subprocess.STDOUT,
+                                      stdin=subprocess.DEVNULL, env=env,
+                                      preexec_fn=_die_with_parent)
+
+    def poll(self):
+        """Return the exit code, or None while running."""
+        return self.popen.poll()
+
+    def stop(self, timeout=5.0):
+        """SIGTERM, then SIGKILL after `timeout` s; return the exit code."""
+        if self.popen.poll() is None:
+            self.popen.send_signal(signal.SIGTERM)
+            try:
+                self.popen.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait()
+        self._log.close()
+        return self.popen.returncode
+
+    def log_tail(self, lines=15):
+        """Return the last lines of the process's output."""
+        self._log.flush()
+        text = self.log_path.read_text(errors='replace').splitlines()
+        return '\n'.join(text[-lines:])
+
+
+def graph_environment(domain_id=None):
+    """Return the environment for the graph's processes: loopback discovery, own domain."""
+    env = dict(os.environ)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(domain_id)
+    env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+    return env
+
+
+def wait_any(processes, until, poll_period=0.05):
+    """Wait until `until()` is true or a process exits; return the exited process or None."""
+    while not until():
+        for process in processes:
+            if process.poll() is not None:
+                return process
+        time.sleep(poll_period)
+    return None

@@ -1,0 +1,142 @@
+"""The recorder: writes every topic of the graph to a ROS 2 MCAP file, as rosbag2 would.
+
+Raw subscriptions hand over the CDR bytes, written unchanged (PLATFORM.md: ~3 us a message; the
+mcap_ros2 writer re-encodes in Python and is far slower). Topics named in the `topics` parameter
+are subscribed before anything starts, so nothing published after discovery is lost; any other
+topic that appears later is picked up within `discovery_period`.
+"""
+
+import importlib
+import json
+import signal
+import sys
+import time
+
+from fwca_core.recording import RUN_METADATA
+from mcap.writer import CompressionType, Writer
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import ParameterDescriptor
+
+from .schemas import schema_text, type_hash
+
+RECORDING_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE)
+OFFERED_QOS_YAML = (
+    '- history: 1\n  depth: 0\n  reliability: 1\n  durability: 2\n'
+    '  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n'
+    '  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n'
+    '  liveliness: 1\n  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n'
+    '  avoid_ros_namespace_conventions: false\n')
+IGNORED_TOPICS = {'/rosout', '/parameter_events'}
+
+
+def message_class(type_name):
+    """Import the Python class of `pkg/msg/Type`."""
+    package, _, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.msg'), name)
+
+
+class RecorderNode(Node):
+    """Subscribes raw to topics and writes each message's CDR bytes to MCAP."""
+
+    def __init__(self):
+        super().__init__('recorder')
+        output = self._declare('output', 'run.mcap', 'MCAP file to write')
+        topics = self._declare('topics', [''], 'topics to subscribe at start, as name:pkg/msg/T')
+        metadata = self._declare('metadata', '{}', 'JSON object stored as the run metadata')
+        self.discovery_period = self._declare('discovery_period', 0.5,
+                                              'how often to look for new topics, s')
+        self.stream = open(output, 'wb')
+        self.writer = Writer(self.stream, compression=CompressionType.ZSTD)
+        self.writer.start(profile='ros2', library='fwca recorder')
+        document = json.loads(metadata)
+        self.writer.add_metadata(RUN_METADATA,
+                                 {key: json.dumps(value) for key, value in document.items()})
+        self.channels = {}
+        self.schemas = {}
+        self.sequence = 0
+        self.closed = False
+        for entry in topics:
+            if entry:
+                topic, _, type_name = entry.partition(':')
+                self.subscribe(topic, type_name)
+        self.create_timer(self.discovery_period, self.discover)
+
+    def _declare(self, name, default, description):
+        return self.declare_parameter(
+            name, default, ParameterDescriptor(description=description)).value
+
+    def subscribe(self, topic, type_name):
+        """Start recording one topic."""
+        if topic in self.channels:
+            return
+        if type_name not in self.schemas:
+            self.schemas[type_name] = self.writer.register_schema(
+                name=type_name, encoding='ros2msg', data=schema_text(type_name).encode())
+        channel_id = self.writer.register_channel(
+            topic=topic, message_encoding='cdr', schema_id=self.schemas[type_name],
+            metadata={'offered_qos_profiles': OFFERED_QOS_YAML,
+                      'topic_type_hash': type_hash(type_name)})
+        self.channels[topic] = channel_id
+        self.create_subscription(
+            message_class(type_name), topic,
+            lambda data, channel_id=channel_id: self.write(channel_id, data), RECORDING_QOS,
+            raw=True)
+
+    def discover(self):
+        """Subscribe to every topic that appeared since the last look."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.channels or topic in IGNORED_TOPICS or len(types) != 1:
+                continue
+            try:
+                self.subscribe(topic, types[0])
+            except (LookupError, ImportError, AttributeError) as error:
+                self.get_logger().warning(f'not recording {topic}: {error}')
+
+    def write(self, channel_id, data):
+        """Write one message's CDR bytes, stamped with the wall-clock receive time."""
+        if self.closed:
+            return
+        now = time.time_ns()
+        self.writer.add_message(channel_id=channel_id, log_time=now, data=bytes(data),
+                                publish_time=now, sequence=self.sequence)
+        self.sequence += 1
+
+    def close(self):
+        """Finish the MCAP file (summary and index) so it is readable."""
+        if not self.closed:
+            self.closed = True
+            self.writer.finish()
+            self.stream.close()
+
+
+def main(args=None):
+    """Entry point of `ros2 run fwca_sim recorder`; stops cleanly on SIGINT or SIGTERM."""
+    rclpy.init(args=args)
+    node = RecorderNode()
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    stop = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
+    try:
+        while not stop:
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        # Take what already arrived before closing the file.
+        drain_until = time.monotonic() + 0.3
+        while time.monotonic() < drain_until and rclpy.ok():
+            executor.spin_once(timeout_sec=0.02)
+        node.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,217 @@
+"""The `world` node: integrates every aircraft of a scenario and owns simulated time.
+
+Publishes `/clock`, each aircraft's true state as `nav_msgs/Odometry` on `/<id>/truth` (ENU
+`map` frame) and as `fwca_msgs/AircraftState` on `/<id>/state`, and flies the commands that
+arrive on `/<id>/command`. The physics is fwca_core.world.World; this node only converts.
+"""
+
+import math
+import sys
+import time
+
+from builtin_interfaces.msg import Time
+from fwca_core.airframe import ConfigError
+from fwca_core.flight import AutopilotCommand
+from fwca_core import dynamics as dyn
+from fwca_core.paths import config_dir as default_config_dir
+from fwca_core.scenario import load_scenario
+from fwca_core.world import World
+from fwca_msgs.msg import AircraftCommand, AircraftState
+from nav_msgs.msg import Odometry
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import ParameterDescriptor
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+# Reliable and unbounded so that the recorder loses nothing (PLATFORM.md: KEEP_LAST drops).
+RECORDED_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                         reliability=ReliabilityPolicy.RELIABLE)
+
+
+def stamp_of(seconds):
+    """Return a builtin_interfaces/Time for a simulated time in seconds."""
+    nanoseconds = round(seconds * 1e9)
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+class WorldNode(Node):
+    """ROS wrapper of fwca_core.world.World."""
+
+    def __init__(self):
+        super().__init__('world')
+        self.scenario_file = self._declare('scenario_file', '', 'scenario YAML file to fly')
+        config = self._declare('config_dir', str(default_config_dir()),
+                               'folder holding airframes/ and algorithm.yaml')
+        step = self._declare('step', 0.01, 'integration step, s')
+        truth_rate = self._declare('truth_rate', 50.0, 'rate of /<id>/truth and /<id>/state, Hz')
+        self.real_time_factor = self._declare(
+            'real_time_factor', 1.0, 'simulated seconds per wall second; 0 runs unpaced')
+        self.wait_subscribers = self._declare(
+            'wait_for_subscribers', 0,
+            'start only when every truth topic has this many subscribers (the recorder)')
+        self.scenario = load_scenario(self.scenario_file, config)
+        self.world = World(self.scenario, config, step)
+        self.steps_per_sample = max(1, round(1.0 / (truth_rate * step)))
+        self.total_steps = round(self.scenario.duration / step)
+        self.clock_pub = self.create_publisher(Clock, '/clock', RECORDED_QOS)
+        self.status_pub = self.create_publisher(String, '/world/status', RECORDED_QOS)
+        self.truth_pubs, self.state_pubs = [], []
+        self.commands_received = 0
+        self.commands_dropped = 0
+        for aircraft_id in self.world.ids:
+            self.truth_pubs.append(
+                self.create_publisher(Odometry, f'/{aircraft_id}/truth', RECORDED_QOS))
+            self.state_pubs.append(
+                self.create_publisher(AircraftState, f'/{aircraft_id}/state', RECORDED_QOS))
+            self.create_subscription(
+                AircraftCommand, f'/{aircraft_id}/command',
+                lambda msg, aircraft_id=aircraft_id: self._on_command(aircraft_id, msg),
+                COMMAND_QOS)
+
+    def _declare(self, name, default, description):
+        return self.declare_parameter(
+            name, default, ParameterDescriptor(description=description)).value
+
+    def _on_command(self, aircraft_id, msg):
+        # Bad data on a topic is dropped and counted, never a crash.
+        values = (msg.heading, msg.altitude, msg.flight_path_angle, msg.bank_increment,
+                  msg.load_factor)
+        if msg.id != aircraft_id or not all(math.isfinite(v) for v in values) or \
+                msg.mode not in (AircraftCommand.MODE_HOLD, AircraftCommand.MODE_MANEUVER):
+            self.commands_dropped += 1
+            self.get_logger().warning(f'dropped a malformed command on /{aircraft_id}/command')
+            return
+        self.commands_received += 1
+        if msg.mode == AircraftCommand.MODE_HOLD:
+            command = AutopilotCommand(mode='hold', heading=msg.heading, altitude=msg.altitude,
+                                       flight_path=msg.flight_path_angle,
+                                       hold_climb=msg.flight_path_angle != 0.0)
+        else:
+            command = AutopilotCommand(
+                mode='maneuver', bank_increment=msg.bank_increment,
+                load_factor=None if msg.hold_load_factor else msg.load_factor,
+                maneuver=msg.maneuver)
+        self.world.apply_command(aircraft_id, command)
+
+    def publishers_ready(self):
+        """Return whether every recorded topic has the subscribers it should wait for."""
+        needed = self.wait_subscribers
+        publishers = self.truth_pubs + self.state_pubs + [self.clock_pub, self.status_pub]
+        return all(p.get_subscription_count() >= needed for p in publishers)
+
+    def publish_sample(self):
+        """Publish /clock and every aircraft's truth and state at the present simulated time."""
+        truth = self.world.truth()
+        stamp = stamp_of(truth.time)
+        self.clock_pub.publish(Clock(clock=stamp))
+        for i, aircraft_id in enumerate(self.world.ids):
+            odometry = Odometry()
+            odometry.header.stamp = stamp
+            odometry.header.frame_id = 'map'
+            odometry.child_frame_id = f'{aircraft_id}/base_link'
+            pose = odometry.pose.pose
+            pose.position.x, pose.position.y, pose.position.z = map(float, truth.position[i])
+            (pose.orientation.x, pose.orientation.y, pose.orientation.z,
+             pose.orientation.w) = map(float, truth.orientation[i])
+            # Odometry's twist is in the child frame: body FLU.
+            body_velocity = self._body_velocity(i)
+            twist = odometry.twist.twist
+            twist.linear.x, twist.linear.y, twist.linear.z = body_velocity
+            twist.angular.x, twist.angular.y, twist.angular.z = map(
+                float, truth.angular_velocity[i])
+            self.truth_pubs[i].publish(odometry)
+            self.state_pubs[i].publish(self._state_message(i, aircraft_id, truth, stamp))
+
+    def _body_velocity(self, i):
+        state = self.world.states[i]
+        return float(state[dyn.X_U]), float(-state[dyn.X_V]), float(-state[dyn.X_W])
+
+    def _state_message(self, i, aircraft_id, truth, stamp):
+        out = truth.outputs[i]
+        msg = AircraftState()
+        msg.header.stamp = stamp
+        msg.header.frame_id = 'map'
+        msg.id = aircraft_id
+        msg.position.x, msg.position.y, msg.position.z = map(float, truth.position[i])
+        msg.velocity.x, msg.velocity.y, msg.velocity.z = map(float, truth.velocity[i])
+        (msg.orientation.x, msg.orientation.y, msg.orientation.z,
+         msg.orientation.w) = map(float, truth.orientation[i])
+        (msg.angular_velocity.x, msg.angular_velocity.y,
+         msg.angular_velocity.z) = map(float, truth.angular_velocity[i])
+        msg.airspeed = float(out[dyn.Y_AIRSPEED])
+        msg.alpha = float(out[dyn.Y_ALPHA])
+        msg.beta = float(out[dyn.Y_BETA])
+        msg.load_factor = float(out[dyn.Y_LOAD_FACTOR])
+        msg.bank = float(out[dyn.Y_BANK])
+        msg.pitch = float(out[dyn.Y_PITCH])
+        msg.heading = float(out[dyn.Y_HEADING])
+        msg.flight_path_angle = float(out[dyn.Y_FLIGHT_PATH])
+        msg.elevator = float(out[dyn.Y_ELEVATOR])
+        msg.aileron = float(out[dyn.Y_AILERON])
+        msg.rudder = float(out[dyn.Y_RUDDER])
+        msg.throttle = float(out[dyn.Y_THROTTLE])
+        msg.thrust = float(out[dyn.Y_THRUST])
+        msg.mode = int(self.world.commands[i, dyn.C_MODE])
+        msg.maneuver = self.world.active_maneuver[i]
+        return msg
+
+    def publish_status(self, text):
+        """Publish a one-line JSON status on /world/status."""
+        self.status_pub.publish(String(data=text))
+
+
+def run_world(node, executor):
+    """Fly the scenario to its end, paced by the real-time factor."""
+    while not node.publishers_ready():
+        executor.spin_once(timeout_sec=0.05)
+    node.get_logger().info(
+        f'flying {node.scenario.name}: {len(node.world.ids)} aircraft, '
+        f'{node.scenario.duration} s simulated')
+    node.publish_status('{"event": "start", "sim_time": 0.0}')
+    node.publish_sample()
+    wall_start = time.monotonic()
+    while node.world.steps_taken < node.total_steps:
+        executor.spin_once(timeout_sec=0.0)  # commands that arrived
+        steps = min(node.steps_per_sample, node.total_steps - node.world.steps_taken)
+        node.world.advance(steps)
+        node.publish_sample()
+        if node.real_time_factor > 0.0:
+            ahead = node.world.time / node.real_time_factor - (time.monotonic() - wall_start)
+            if ahead > 0.0:
+                time.sleep(ahead)
+    node.publish_status(f'{{"event": "finished", "sim_time": {node.world.time:.6f}}}')
+    # Give reliable delivery a moment to finish before the participant goes away.
+    end = time.monotonic() + 0.5
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+
+
+def main(args=None):
+    """Entry point of `ros2 run fwca_sim world`."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = WorldNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        run_world(node, executor)
+    except ConfigError as error:
+        print('\n'.join(error.problems), file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,14 @@
+# expect: aircraft[1].cooperative: must be true or false, got 'false'
+name: bad
+duration: 10.0
+safe_distance: 60.0
+aircraft:
+  - id: A
+    position: [0, 0, 3248]
+    heading: 0
+    speed: 80
+  - id: B
+    position: [0, 1200, 3248]
+    heading: 180
+    speed: 80
+    cooperative: 'false'

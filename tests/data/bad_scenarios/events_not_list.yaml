@@ -1,0 +1,14 @@
+# expect: aircraft[0].events: must be a list of {t, heading} events
+name: bad
+duration: 10.0
+safe_distance: 60.0
+aircraft:
+  - id: A
+    position: [0, 0, 3248]
+    heading: 0
+    speed: 80
+    events: {t: 3, heading: 90}
+  - id: B
+    position: [0, 1200, 3248]
+    heading: 180
+    speed: 80

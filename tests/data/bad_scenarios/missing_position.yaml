@@ -1,0 +1,12 @@
+# expect: aircraft[0].position: required key is missing
+name: bad
+duration: 10.0
+safe_distance: 60.0
+aircraft:
+  - id: A
+    heading: 0
+    speed: 80
+  - id: B
+    position: [0, 1200, 3248]
+    heading: 180
+    speed: 80

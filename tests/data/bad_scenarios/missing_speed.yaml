@@ -1,0 +1,12 @@
+# expect: aircraft[1].speed: required key is missing
+name: bad
+duration: 10.0
+safe_distance: 60.0
+aircraft:
+  - id: A
+    position: [0, 0, 3248]
+    heading: 0
+    speed: 80
+  - id: B
+    position: [0, 1200, 3248]
+    heading: 180

@@ -1,0 +1,2 @@
+# expect: not valid YAML: not UTF-8 text
+name: caféÿþ

@@ -1,0 +1,13 @@
+# expect: aircraft[0].heading: must be a number, got '90' (a string)
+name: bad
+duration: 10.0
+safe_distance: 60.0
+aircraft:
+  - id: A
+    position: [0, 0, 3248]
+    heading: '90'
+    speed: 80
+  - id: B
+    position: [0, 1200, 3248]
+    heading: 180
+    speed: 80

@@ -1,0 +1,2 @@
+# expect: top level: must be a mapping, got 'just some words'
+just some words

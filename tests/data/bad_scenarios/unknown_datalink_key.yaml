@@ -1,0 +1,15 @@
+# expect: datalink.delay: unknown key; allowed: latency, jitter, loss, seed
+name: bad
+duration: 10.0
+safe_distance: 60.0
+aircraft:
+  - id: A
+    position: [0, 0, 3248]
+    heading: 0
+    speed: 80
+  - id: B
+    position: [0, 1200, 3248]
+    heading: 180
+    speed: 80
+datalink:
+  delay: 0.1

@@ -1,0 +1,15 @@
+# expect: aircraft[0].events[0].bank: unknown key
+name: bad
+duration: 10.0
+safe_distance: 60.0
+aircraft:
+  - id: A
+    position: [0, 0, 3248]
+    heading: 0
+    speed: 80
+    events:
+      - {t: 3.0, heading: 90, bank: 30}
+  - id: B
+    position: [0, 1200, 3248]
+    heading: 180
+    speed: 80
