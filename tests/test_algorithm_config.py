@@ -3,6 +3,9 @@
 import dataclasses
 import math
 
+import pytest
+import yaml
+
 from fwca_core import paths
 from fwca_core.airframe import ConfigError
 from fwca_core.algorithm_config import (
@@ -11,8 +14,6 @@ from fwca_core.algorithm_config import (
     load_algorithm_config,
     ManeuverStyle,
 )
-import pytest
-import yaml
 
 SHIPPED = paths.config_dir() / 'algorithm.yaml'
 TABLE_1 = {  # paper Table 1: id -> (bank increment deg, load factor g or None = held)

@@ -8,6 +8,8 @@ from pathlib import Path
 import re
 import shutil
 
+import pytest
+
 from fwca_core import paths
 from fwca_core.airframe import ConfigError
 from fwca_core.scenario import (
@@ -19,7 +21,6 @@ from fwca_core.scenario import (
     ScenarioError,
     ScriptedEvent,
 )
-import pytest
 
 BAD_DIR = Path(__file__).resolve().parent / 'data' / 'bad_scenarios'
 BAD_FILES = sorted(BAD_DIR.glob('*.yaml'))
@@ -465,3 +466,15 @@ def test_eight_aircraft_matches_table_10():
     a = aircraft['A']
     assert math.hypot(a.speed, a.climb_rate) == pytest.approx(60.0, abs=0.05)
     assert math.degrees(math.atan2(a.climb_rate, a.speed)) == pytest.approx(14.1, abs=0.1)
+
+
+def test_python_callers_may_pass_tuples_and_numpy_numbers():
+    """scenario_from_dict takes what Python code builds, not only what YAML gives."""
+    import numpy as np
+
+    document = with_aircraft(0, position=(np.float64(0), np.int64(0), 3248),
+                             events=({'t': np.float32(3), 'heading': 90},))
+    document['datalink'] = {'seed': np.int64(5)}
+    scenario = scenario_from_dict(document, 'py.yaml')
+    assert scenario.aircraft[0].position_enu == (0.0, 0.0, 3248.0)
+    assert type(scenario.datalink.seed) is int

@@ -1,8 +1,8 @@
 """Airframe parameters: mass, inertia, geometry, aerodynamic coefficients and limits.
 
-Loaded from `config/airframes/<type>.yaml`; every value SI (kg, m, s, rad, N). The dynamics take the
-parameters as one flat float array (`Airframe.vector`) so that a batch of aircraft of different types
-is one array, indexed by the `P_*` constants below.
+Loaded from `config/airframes/<type>.yaml`; every value SI (kg, m, s, rad, N). The dynamics take
+the parameters as one flat float array (`Airframe.vector`) so that a batch of aircraft of different
+types is one array, indexed by the `P_*` constants below.
 """
 
 from dataclasses import dataclass, fields
@@ -69,14 +69,15 @@ class Airframe:
 
     @property
     def induced_drag_factor(self):
-        """k in CD = CD0 + k CL^2, from the aspect ratio and Oswald efficiency."""
+        """K in CD = CD0 + k CL^2, from the aspect ratio and Oswald efficiency."""
         aspect_ratio = self.wing_span ** 2 / self.wing_area
         return 1.0 / (math.pi * self.oswald_efficiency * aspect_ratio)
 
     def stall_speed(self, altitude_m, load_factor=1.0):
         """Return the speed in m/s below which `load_factor` needs more than CLmax."""
         rho = air_density(altitude_m)
-        return math.sqrt(2.0 * load_factor * self.mass * GRAVITY / (rho * self.wing_area * self.cl_max))
+        lift_per_dynamic_pressure = rho * self.wing_area * self.cl_max
+        return math.sqrt(2.0 * load_factor * self.mass * GRAVITY / lift_per_dynamic_pressure)
 
     def max_load_factor(self, speed_mps, altitude_m):
         """Return the largest normal load factor CLmax allows at a speed and altitude."""
@@ -146,7 +147,8 @@ _LAYOUT = {
     'thrust_lapse_exponent': float,
     'aero': {name: float for name in (
         'cl0', 'cl_alpha', 'cl_q', 'cl_elevator', 'cl_max', 'cl_min', 'cd0', 'oswald_efficiency',
-        'cy_beta', 'cy_rudder', 'cm0', 'cm_alpha', 'cm_q', 'cm_elevator', 'cl_beta', 'cl_p', 'cl_r',
+        'cy_beta', 'cy_rudder', 'cm0', 'cm_alpha', 'cm_q', 'cm_elevator', 'cl_beta', 'cl_p',
+        'cl_r',
         'cl_aileron', 'cl_rudder', 'cn_beta', 'cn_p', 'cn_r', 'cn_aileron', 'cn_rudder')},
     'limits': {'elevator': float, 'aileron': float, 'rudder': float, 'max_speed': float},
 }

@@ -7,6 +7,7 @@ message each, as `<file>: <field path>: <problem>`, and a ConfigError is raised.
 
 from dataclasses import dataclass
 import math
+import numbers
 from pathlib import Path
 import re
 
@@ -147,13 +148,13 @@ class _ConfigChecker(_Checker):
         return self.at_least(self.number(doc[key], field), field, 0.0, strict=True)
 
     def integer(self, value, field, low, high):
-        if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
             self.report(field, f'must be an integer, got {_describe(value)}')
             return None
         if not low <= value <= high:
             self.report(field, f'must be between {low} and {high}, got {value}')
             return None
-        return value
+        return int(value)
 
     def config(self, document, source):
         doc = self.mapping(document, 'top level', tuple(_LAYOUT), ())
@@ -211,7 +212,7 @@ class _ConfigChecker(_Checker):
             truth_rate_hz=truth_rate, source=source)
 
     def maneuvers(self, value):
-        if not isinstance(value, list):
+        if not isinstance(value, (list, tuple)):
             self.report('maneuvers', f'must be a list of maneuvers, got {_describe(value)}')
             return None
         if len(value) < MANEUVERS_OFFERED:

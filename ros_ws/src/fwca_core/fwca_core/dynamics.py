@@ -23,14 +23,45 @@ import numba
 import numpy as np
 
 from .airframe import (
-    P_AILERON_LIMIT, P_CD0, P_CL0, P_CL_AILERON, P_CL_ALPHA, P_CL_BETA, P_CL_ELEVATOR, P_CL_MAX,
-    P_CL_MIN, P_CL_P, P_CL_Q, P_CL_R, P_CL_RUDDER, P_CM0, P_CM_ALPHA, P_CM_ELEVATOR, P_CM_Q,
-    P_CN_AILERON, P_CN_BETA, P_CN_P, P_CN_R, P_CN_RUDDER, P_CY_BETA, P_CY_RUDDER,
-    P_ELEVATOR_LIMIT, P_INDUCED_DRAG_FACTOR, P_IXX, P_IXZ, P_IYY, P_IZZ, P_MASS,
-    P_MEAN_AERODYNAMIC_CHORD, P_RUDDER_LIMIT, P_STATIC_THRUST, P_THRUST_LAPSE_EXPONENT,
-    P_WING_AREA, P_WING_SPAN,
+    P_AILERON_LIMIT,
+    P_CD0,
+    P_CL0,
+    P_CL_AILERON,
+    P_CL_ALPHA,
+    P_CL_BETA,
+    P_CL_ELEVATOR,
+    P_CL_MAX,
+    P_CL_MIN,
+    P_CL_P,
+    P_CL_Q,
+    P_CL_R,
+    P_CL_RUDDER,
+    P_CM0,
+    P_CM_ALPHA,
+    P_CM_ELEVATOR,
+    P_CM_Q,
+    P_CN_AILERON,
+    P_CN_BETA,
+    P_CN_P,
+    P_CN_R,
+    P_CN_RUDDER,
+    P_CY_BETA,
+    P_CY_RUDDER,
+    P_ELEVATOR_LIMIT,
+    P_INDUCED_DRAG_FACTOR,
+    P_IXX,
+    P_IXZ,
+    P_IYY,
+    P_IZZ,
+    P_MASS,
+    P_MEAN_AERODYNAMIC_CHORD,
+    P_RUDDER_LIMIT,
+    P_STATIC_THRUST,
+    P_THRUST_LAPSE_EXPONENT,
+    P_WING_AREA,
+    P_WING_SPAN,
 )
-from .atmosphere import GRAVITY, LAPSE_RATE, SEA_LEVEL_TEMPERATURE, _DENSITY_EXPONENT
+from .atmosphere import _DENSITY_EXPONENT, GRAVITY, LAPSE_RATE, SEA_LEVEL_TEMPERATURE
 
 # --- state vector x (per aircraft) ---
 X_NORTH, X_EAST, X_DOWN = 0, 1, 2          # position, NED, m
@@ -71,7 +102,7 @@ K_GAMMA = 1.2            # 1/s: flight-path loop bandwidth in hold mode
 K_GAMMA_INTEGRAL = 0.3   # g/(rad s): flight-path integrator in hold mode
 K_ALTITUDE = 0.012       # rad of flight-path command per m of altitude error
 MAX_HOLD_CLIMB = 0.25    # rad: steepest climb/descent the altitude hold asks for
-K_HEADING = 2.0          # rad bank per rad heading error
+K_HEADING = 4.0          # rad bank per rad heading error: ~2 s heading time constant at 80 m/s
 K_BANK = 2.5             # 1/s: roll-rate command per rad of bank error
 MAX_ROLL_RATE = 2.0      # rad/s: the roll-rate command's limit
 K_ROLL_RATE = 0.4        # rad aileron per rad/s of roll-rate error

@@ -69,7 +69,8 @@ def read_truth(path, ids=None):
         ids = sorted(samples)
     missing = [i for i in ids if i not in samples]
     if missing or len(ids) < 2:
-        raise RecordingError(f'{path}: no /<id>/truth samples for {", ".join(missing) or "2 aircraft"}')
+        lacking = ', '.join(missing) or 'two aircraft'
+        raise RecordingError(f'{path}: no /<id>/truth samples for {lacking}')
     common = sorted(set.intersection(*(set(samples[i]) for i in ids)))
     if not common:
         raise RecordingError(f'{path}: the aircraft have no sample time in common')

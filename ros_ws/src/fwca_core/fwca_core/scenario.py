@@ -10,6 +10,7 @@ hand-edited file can be fixed in one pass.
 from dataclasses import dataclass
 import difflib
 import math
+import numbers
 from pathlib import Path
 import re
 
@@ -32,6 +33,8 @@ _DATALINK_OPTIONAL = ('latency', 'jitter', 'loss', 'seed')
 _AIRCRAFT_REQUIRED = ('id', 'position', 'heading', 'speed')
 _AIRCRAFT_OPTIONAL = ('type', 'climb_rate', 'pitch', 'bank', 'cooperative', 'events')
 _EVENT_REQUIRED = ('t', 'heading')
+# YAML gives lists; scenario_from_dict callers may also pass tuples.
+_SEQUENCES = (list, tuple)
 # Unquoted yes/no/on/off are booleans in YAML 1.1 (what PyYAML reads); say so when it bites.
 _YAML_BOOLEAN_WORDS = ('yes', 'no', 'on', 'off', 'true', 'false')
 
@@ -207,7 +210,7 @@ def _describe(value):
         return f'{str(value).lower()} (a boolean)'
     if isinstance(value, str):
         return f'{value!r} (a string)'
-    if isinstance(value, list):
+    if isinstance(value, _SEQUENCES):
         return 'a list'
     if isinstance(value, dict):
         return 'a mapping'
@@ -266,7 +269,7 @@ class _Checker:
 
     def number(self, value, field):
         """Return a finite number as float; bool is not a number, int is accepted."""
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
             hint = ''
             if isinstance(value, str) and _looks_numeric(value):
                 hint = '; write it unquoted'
@@ -369,16 +372,19 @@ class _Checker:
             values['loss'] = loss
         if 'seed' in doc:
             seed = doc['seed']
-            if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+            is_integer = isinstance(seed, numbers.Integral) and not isinstance(seed, bool)
+            if is_integer and 0 <= seed <= MAX_SEED:
+                values['seed'] = int(seed)
+            else:
                 self.report('datalink.seed', f'must be a non-negative integer (at most 2^63 - 1),'
                                              f' got {_describe(seed)}')
-            values['seed'] = seed
+                values['seed'] = None
         if any(v is None for v in values.values()):
             return None
         return DatalinkConfig(**values)
 
     def aircraft_list(self, value, duration):
-        if not isinstance(value, list):
+        if not isinstance(value, _SEQUENCES):
             self.report('aircraft', f'must be a list of aircraft, got {_describe(value)}')
             return None
         if len(value) < 2:
@@ -519,8 +525,8 @@ class _Checker:
                             events=events)
 
     def position(self, value, field):
-        if not isinstance(value, list) or len(value) != 3:
-            count = f'{len(value)} items' if isinstance(value, list) else _describe(value)
+        if not isinstance(value, _SEQUENCES) or len(value) != 3:
+            count = f'{len(value)} items' if isinstance(value, _SEQUENCES) else _describe(value)
             self.report(field, f'must be a list of 3 numbers [east, north, up] in m, got {count}')
             return None
         coordinates = [self.number(item, f'{field}[{index}]') for index, item in enumerate(value)]
@@ -556,7 +562,7 @@ class _Checker:
         return True
 
     def events(self, value, prefix, duration):
-        if not isinstance(value, list):
+        if not isinstance(value, _SEQUENCES):
             self.report(prefix, f'must be a list of {{t, heading}} events, got '
                                 f'{_describe(value)}')
             return None

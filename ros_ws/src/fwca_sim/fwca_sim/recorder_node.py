@@ -12,13 +12,14 @@ import signal
 import sys
 import time
 
-from fwca_core.recording import RUN_METADATA
 from mcap.writer import CompressionType, Writer
+from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rcl_interfaces.msg import ParameterDescriptor
+
+from fwca_core.recording import RUN_METADATA
 
 from .schemas import schema_text, type_hash
 

@@ -10,22 +10,22 @@ import sys
 import time
 
 from builtin_interfaces.msg import Time
-from fwca_core.airframe import ConfigError
-from fwca_core.flight import AutopilotCommand
-from fwca_core import dynamics as dyn
-from fwca_core.paths import config_dir as default_config_dir
-from fwca_core.scenario import load_scenario
-from fwca_core.world import World
 from fwca_msgs.msg import AircraftCommand, AircraftState
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rcl_interfaces.msg import ParameterDescriptor
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
+
+from fwca_core import dynamics as dyn
+from fwca_core.airframe import ConfigError
+from fwca_core.flight import AutopilotCommand
+from fwca_core.paths import config_dir as default_config_dir
+from fwca_core.scenario import load_scenario
+from fwca_core.world import World
 
 # Reliable and unbounded so that the recorder loses nothing (PLATFORM.md: KEEP_LAST drops).
 RECORDED_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,

@@ -1,0 +1,237 @@
+"""`tools/fwca`: the project's command line (CONTRACT.md, "Commands").
+
+tools/fwca has already set up the venv, built the workspace and set the environment; this module
+parses the subcommand and runs it. Bad input exits 2 with one line per problem, before any process
+starts; no traceback.
+"""
+
+import argparse
+from datetime import datetime
+import json
+import os
+from pathlib import Path
+import subprocess
+import sys
+import time
+
+from fwca_core.airframe import ConfigError
+from fwca_core.paths import config_dir, project_root, scenarios_dir
+
+DEFAULT_SCENARIO = 'eight_aircraft'
+# Until the lockstep mode arrives (the node-graph issue), the default pace is a fixed multiple of
+# real time that the recorder keeps up with on 2 cores.
+FAST_REAL_TIME_FACTOR = 4.0
+EXIT_BAD_INPUT = 2
+
+
+def resolve_scenario(text):
+    """Return the path of a scenario given as a file path or a name in scenarios/."""
+    candidate = Path(text)
+    if candidate.suffix in ('.yaml', '.yml') or candidate.exists():
+        return candidate.resolve()
+    return scenarios_dir() / f'{text}.yaml'
+
+
+def load_or_exit(path):
+    """Load a scenario, or print every problem and exit 2."""
+    from fwca_core.scenario import load_scenario
+    try:
+        return load_scenario(path, config_dir())
+    except ConfigError as error:
+        for problem in error.problems:
+            print(problem, file=sys.stderr)
+        sys.exit(EXIT_BAD_INPUT)
+
+
+def _graph_topics(scenario):
+    topics = ['/clock:rosgraph_msgs/msg/Clock', '/world/status:std_msgs/msg/String']
+    for spec in scenario.aircraft:
+        topics += [f'/{spec.id}/truth:nav_msgs/msg/Odometry',
+                   f'/{spec.id}/state:fwca_msgs/msg/AircraftState',
+                   f'/{spec.id}/command:fwca_msgs/msg/AircraftCommand']
+    return topics
+
+
+def run_metadata(scenario, options):
+    """Return the metadata a recording carries so that `report` needs nothing else."""
+    return {
+        'scenario': scenario.name,
+        'scenario_file': str(scenario.source),
+        'aircraft': list(scenario.aircraft_ids),
+        'duration': scenario.duration,
+        'safe_distance': scenario.safe_distance,
+        'avoidance': not options.no_ca,
+        'mode': options.mode,
+        'seed': options.seed,
+    }
+
+
+def command_run(options):
+    """Fly a scenario through the ROS 2 graph: world and recorder processes (CONTRACT.md)."""
+    from . import launcher
+    scenario = load_or_exit(resolve_scenario(options.scenario))
+    if not options.no_ca:
+        print('fwca: collision avoidance agents are not part of this build yet; flying the '
+              'baseline (as with --no-ca)', file=sys.stderr)
+        options.no_ca = True
+    out = _output_dir(options, scenario)
+    mcap_path = out / 'run.mcap'
+    env = launcher.graph_environment(options.domain_id)
+    rate = 1.0 if options.mode == 'realtime' else FAST_REAL_TIME_FACTOR
+    wall_start = time.monotonic()
+    print(f'fwca: flying {scenario.name} ({len(scenario.aircraft)} aircraft, '
+          f'{scenario.duration} s) -> {out}', flush=True)
+    recorder = launcher.Process('recorder', 'recorder', {
+        'output': str(mcap_path), 'topics': _graph_topics(scenario),
+        'metadata': json.dumps(run_metadata(scenario, options))}, out, env)
+    world = launcher.Process('world', 'world', {
+        'scenario_file': str(scenario.source), 'config_dir': str(config_dir()),
+        'real_time_factor': rate, 'wait_for_subscribers': 1}, out, env)
+    processes = [recorder, world]
+    try:
+        died = launcher.wait_any([recorder], lambda: world.poll() is not None)
+        if died is not None or world.poll() != 0:
+            culprit = died or world
+            print(f'fwca: the {culprit.name} process exited with code {culprit.poll()}:\n'
+                  f'{culprit.log_tail()}', file=sys.stderr)
+            for process in processes:
+                process.stop()
+            return 1
+        recorder.stop()
+    except KeyboardInterrupt:
+        for process in processes:
+            process.stop()
+        print('fwca: interrupted; every process stopped', file=sys.stderr)
+        return 130
+    summary = _summarise(mcap_path, out)
+    print(f'fwca: {summary["sim_time"]} s simulated in {time.monotonic() - wall_start:.1f} s '
+          f'wall; recording {mcap_path}')
+    return 0
+
+
+def _output_dir(options, scenario):
+    if options.out:
+        out = Path(options.out)
+    else:
+        stamp = datetime.now().strftime('%Y%m%d-%H%M%S')
+        out = project_root() / 'runs' / f'{scenario.name}-{stamp}'
+    out.mkdir(parents=True, exist_ok=True)
+    return out.resolve()
+
+
+def _summarise(mcap_path, out):
+    from fwca_core import recording
+    from fwca_core.summary import build_summary, format_table, write_summary
+    metadata = recording.read_metadata(mcap_path)
+    tracks = recording.read_truth(mcap_path, metadata.get('aircraft'))
+    summary = build_summary(
+        metadata.get('scenario', mcap_path.stem), metadata.get('safe_distance', 0.0),
+        tracks.ids, tracks.times, tracks.positions,
+        duration=metadata.get('duration', tracks.times[-1]),
+        wall_time=recording.wall_time_span(mcap_path))
+    write_summary(summary, out / 'summary.json')
+    print(format_table(summary))
+    return summary
+
+
+def command_report(options):
+    """Recompute summary.json from a recording alone."""
+    from fwca_core.recording import RecordingError
+    mcap_path = Path(options.recording).resolve()
+    out = Path(options.out).resolve() if options.out else mcap_path.parent
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        _summarise(mcap_path, out)
+    except RecordingError as error:
+        print(f'fwca: {error}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f'fwca: wrote {out / "summary.json"}')
+    return 0
+
+
+def command_world(options):
+    """Start the world node by hand, as `ros2 run fwca_sim world` does."""
+    from . import launcher
+    scenario_path = resolve_scenario(options.scenario)
+    load_or_exit(scenario_path)
+    executable = launcher.executables_dir() / 'world'
+    args = [str(executable)] + launcher.ros_args({
+        'scenario_file': str(scenario_path), 'config_dir': str(config_dir()),
+        'real_time_factor': options.real_time_factor}) + options.ros_args
+    return subprocess.call(args, env=launcher.graph_environment(None))
+
+
+def command_test(options):
+    """Run the lint and the whole test suite."""
+    root = project_root()
+    print('fwca: ruff check', flush=True)
+    lint = subprocess.call([sys.executable, '-m', 'ruff', 'check', '.'], cwd=root)
+    print('fwca: pytest', flush=True)
+    tests = subprocess.call([sys.executable, '-m', 'pytest', 'tests'] + options.pytest_args,
+                            cwd=root)
+    return lint or tests
+
+
+def build_parser():
+    """Return the argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog='tools/fwca', description='Cooperative collision avoidance for fixed-wing UAV '
+        'swarms on ROS 2: fly scenarios, record them, report on them.')
+    commands = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+
+    run = commands.add_parser(
+        'run', help='fly a scenario through the ROS 2 node graph, record it, summarise it',
+        description='Start the world and recorder processes, fly SCENARIO, write DIR/run.mcap '
+        'and DIR/summary.json, print the pairwise minimum-distance table.')
+    run.add_argument('scenario', nargs='?', default=DEFAULT_SCENARIO,
+                     help=f'scenario file or name in scenarios/ (default {DEFAULT_SCENARIO})')
+    run.add_argument('--out', metavar='DIR', help='output folder (default runs/<name>-<time>/)')
+    run.add_argument('--mode', choices=['fast', 'realtime'], default='fast',
+                     help=f'fast: {FAST_REAL_TIME_FACTOR:g} x real time (default); '
+                     'realtime: wall-clock pace')
+    run.add_argument('--seed', type=int, default=None, help='seed of every random draw')
+    run.add_argument('--no-ca', action='store_true', help='fly with avoidance off (baseline)')
+    run.add_argument('--domain-id', type=int, default=None,
+                     help="ROS_DOMAIN_ID for the run (default: the environment's)")
+    run.set_defaults(handler=command_run)
+
+    report = commands.add_parser('report', help='recompute summary.json from a recording',
+                                 description='Recompute summary.json from RUN.mcap alone.')
+    report.add_argument('recording', metavar='RUN.mcap')
+    report.add_argument('--out', metavar='DIR', help='output folder (default: beside RUN.mcap)')
+    report.set_defaults(handler=command_report)
+
+    world = commands.add_parser('world', help='start the world node alone',
+                                description='Start one world node, as `ros2 run fwca_sim world`.')
+    world.add_argument('scenario', nargs='?', default=DEFAULT_SCENARIO)
+    world.add_argument('--real-time-factor', type=float, default=1.0,
+                       help='simulated seconds per wall second (0: unpaced)')
+    world.add_argument('ros_args', nargs=argparse.REMAINDER,
+                       help='extra arguments for the node (e.g. --ros-args -p step:=0.005)')
+    world.set_defaults(handler=command_world)
+
+    test = commands.add_parser('test', help='run the lint and the whole test suite',
+                               description='ruff, then pytest on tests/ (what CI runs).')
+    test.add_argument('pytest_args', nargs='*', metavar='PYTEST_ARG',
+                      help='extra pytest arguments (after --, e.g. -- -k graph)')
+    test.set_defaults(handler=command_test)
+    return parser
+
+
+def main(argv=None):
+    """Entry point of tools/fwca."""
+    parser = build_parser()
+    options, unknown = parser.parse_known_args(argv)
+    if unknown and options.command == 'test':
+        options.pytest_args += unknown  # pytest's own flags pass through
+    elif unknown:
+        parser.error(f'unrecognized arguments: {" ".join(unknown)}')
+    try:
+        return options.handler(options)
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    os.environ.setdefault('PYTHONUNBUFFERED', '1')
+    sys.exit(main())

@@ -1,0 +1,57 @@
+"""Pairwise minimum distances and the summary document."""
+
+import json
+
+import numpy as np
+import pytest
+
+from fwca_core.summary import build_summary, format_table, pairwise_minima, segment_minimum
+
+
+def test_segment_minimum_finds_closest_approach_between_samples():
+    """Head-on at 160 m/s closing, 30 m miss, sampled at 1 Hz: the minimum is 30 m exactly."""
+    times = np.arange(0.0, 11.0)
+    # relative position: x closes at 160 m/s and crosses zero at t = 5.3 s (between samples)
+    relative = np.stack([160.0 * (times - 5.3), np.full_like(times, 30.0), np.zeros_like(times)],
+                        axis=1)
+    distance, when = segment_minimum(times, relative)
+    assert distance == pytest.approx(30.0, abs=1e-9)
+    assert when == pytest.approx(5.3, abs=1e-9)
+    # the samples alone would have said sqrt(48^2 + 30^2) = 56.6 m
+    assert np.min(np.linalg.norm(relative, axis=1)) > 56.0
+
+
+def test_segment_minimum_of_receding_track_is_its_start():
+    """An aircraft moving away has its minimum at the first sample."""
+    times = np.array([0.0, 1.0, 2.0])
+    relative = np.array([[100.0, 0.0, 0.0], [150.0, 0.0, 0.0], [200.0, 0.0, 0.0]])
+    assert segment_minimum(times, relative) == (100.0, 0.0)
+
+
+def test_summary_has_the_contract_fields_and_verdict():
+    """summary.json carries CONTRACT.md's keys; separation is judged on every pair."""
+    ids = ['A', 'B', 'C']
+    times = np.array([0.0, 1.0])
+    positions = np.array([[[0, 0, 0], [100, 0, 0], [0, 59, 0]],
+                          [[0, 0, 0], [100, 0, 0], [0, 61, 0]]], dtype=float)
+    summary = build_summary('demo', 60.0, ids, times, positions, duration=1.0, wall_time=0.5)
+    assert list(summary) == ['scenario', 'completed', 'sim_time', 'wall_time', 'safe_distance',
+                             'aircraft', 'pairs', 'separation_kept', 'activations', 'datalink']
+    assert summary['completed'] is True
+    assert summary['separation_kept'] is False  # A-C starts at 59 m
+    pairs = {(p['a'], p['b']): p for p in summary['pairs']}
+    assert pairs[('A', 'C')]['min_distance'] == 59.0
+    assert pairs[('A', 'B')]['min_distance'] == 100.0
+    json.dumps(summary)
+    assert 'A' in format_table(summary) and 'LOST' in format_table(summary)
+
+
+def test_incomplete_run_is_reported():
+    """A recording that stops before the duration is not completed."""
+    times = np.array([0.0, 1.0])
+    positions = np.zeros((2, 2, 3))
+    positions[:, 1, 0] = 500.0
+    summary = build_summary('demo', 60.0, ['A', 'B'], times, positions, duration=5.0,
+                            wall_time=1.0)
+    assert summary['completed'] is False
+    assert pairwise_minima(['A', 'B'], times, positions)[0]['min_distance'] == 500.0
