@@ -45,3 +45,13 @@ maneuvers:
 world:
   integration_step: 0.01   # s, fixed step of the 6DOF integration (project choice: 100 Hz)
   truth_rate: 50.0         # Hz, /<id>/truth publish rate; CONTRACT.md needs 10 Hz or faster
+
+surveillance:              # what every agent knows of the others without the datalink
+  neighbourhood_radius: 1500.0  # m: only aircraft this close are scored as threats. Two aircraft
+                                # closing at 2 x 120 m/s cover 1200 m in the 5 s horizon.
+  noise: 0.0               # m, standard deviation of the position noise of surveillance tracks
+
+datalink:
+  range: 1500.0            # m: receivers further from the sender than this hear nothing
+  max_age: 1.0             # s: older messages are dropped; a participant not heard from for
+                           # this long is treated as non-cooperative

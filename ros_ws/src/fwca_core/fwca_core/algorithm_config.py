@@ -34,6 +34,8 @@ _LAYOUT = {
     'max_participants': None,
     'maneuvers': None,
     'world': ('integration_step', 'truth_rate'),
+    'surveillance': ('neighbourhood_radius', 'noise'),
+    'datalink': ('range', 'max_age'),
 }
 _MANEUVER_KEYS = ('id', 'bank_increment_deg', 'load_factor')
 
@@ -77,6 +79,10 @@ class AlgorithmConfig:
     maneuvers: tuple[ManeuverStyle, ...]
     integration_step_s: float
     truth_rate_hz: float
+    neighbourhood_radius_m: float
+    surveillance_noise_m: float
+    datalink_range_m: float
+    message_max_age_s: float
     source: Path
 
     @property
@@ -201,6 +207,14 @@ class _ConfigChecker(_Checker):
             participants = self.integer(doc['max_participants'], 'max_participants', 1,
                                         MAX_PARTICIPANTS_LIMIT)
         maneuvers = self.maneuvers(doc['maneuvers']) if 'maneuvers' in doc else None
+        radius = self.positive('surveillance', 'neighbourhood_radius')
+        noise = None
+        if 'noise' in self.section('surveillance'):
+            noise = self.at_least(self.number(self.section('surveillance')['noise'],
+                                              'surveillance.noise'),
+                                  'surveillance.noise', 0.0, strict=False)
+        link_range = self.positive('datalink', 'range')
+        max_age = self.positive('datalink', 'max_age')
         if self.problems:
             return None
         return AlgorithmConfig(
@@ -209,7 +223,8 @@ class _ConfigChecker(_Checker):
             activation_rate_hz=rates['activation'], prediction_horizon_s=horizon,
             prediction_points=points, ud_a=ud['a'], ud_b=ud['b'], dsd_m=dsd,
             max_participants=participants, maneuvers=maneuvers, integration_step_s=step,
-            truth_rate_hz=truth_rate, source=source)
+            truth_rate_hz=truth_rate, neighbourhood_radius_m=radius, surveillance_noise_m=noise,
+            datalink_range_m=link_range, message_max_age_s=max_age, source=source)
 
     def maneuvers(self, value):
         if not isinstance(value, (list, tuple)):

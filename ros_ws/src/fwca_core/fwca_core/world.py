@@ -56,6 +56,7 @@ class World:
                 spec.climb_rate, math.radians(spec.bank_deg))
             self.cruise_speed[i] = self.commands[i, dyn.C_SPEED]
         self.initial_commands = self.commands.copy()
+        self.plans = self.commands.copy()  # hold rows: course and altitude each aircraft plans
         # Scripted pilot inputs, applied when simulated time reaches them: (step, index, heading).
         self._events = sorted(
             (round(event.t / self.step_size), i, math.radians(event.heading_deg))
@@ -84,10 +85,26 @@ class World:
         self.commands[i] = row
         self.active_maneuver[i] = command.maneuver if command.mode == 'maneuver' else ''
 
+    def plan(self, aircraft_id):
+        """Return the AutopilotCommand 'hold' of the aircraft's plan (course and altitude now).
+
+        The plan is the scenario's initial course, changed by its scripted events; avoidance
+        recovers to it.
+        """
+        row = self.plans[self.index[aircraft_id]]
+        return AutopilotCommand(mode='hold', heading=float(row[dyn.C_HEADING]),
+                                altitude=float(row[dyn.C_ALTITUDE]),
+                                flight_path=float(row[dyn.C_FLIGHT_PATH]),
+                                hold_climb=bool(row[dyn.C_HOLD_CLIMB] > 0.5))
+
     def _apply_due_events(self):
         while self._events and self._events[0][0] <= self.steps_taken:
             _, i, heading = self._events.pop(0)
-            self.apply_command(self.ids[i], AutopilotCommand(mode='hold', heading=heading))
+            self.plans[i, dyn.C_HEADING] = heading
+            # A scripted course change waits while the aircraft maneuvers: avoidance comes
+            # first, and recovers to the changed plan.
+            if self.commands[i, dyn.C_MODE] == dyn.MODE_HOLD:
+                self.apply_command(self.ids[i], self.plan(self.ids[i]))
 
     def advance(self, steps=1):
         """Integrate `steps` fixed steps, applying scripted events at their times."""

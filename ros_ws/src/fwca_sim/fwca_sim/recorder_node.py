@@ -21,7 +21,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from fwca_core.recording import RUN_METADATA
 
-from .schemas import schema_text, type_hash
+from fwca_core.schemas import schema_text, type_hash
 
 RECORDING_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                            reliability=ReliabilityPolicy.RELIABLE,

@@ -1,0 +1,353 @@
+"""One aircraft's collision-avoidance agent: the five modules and the state between them.
+
+The same class runs in the in-process engine and in the ROS 2 `agent` node; the transports only
+feed it (own state, surveillance, datalink messages) and carry out what it returns (commands,
+outgoing messages). Module by module:
+
+- threat management (`set_threats`, scored by threats.ThreatManager for one or many agents);
+- maneuver generation (`generate`);
+- trajectory prediction (`prediction_requests` -> prediction.predict -> `set_predictions`), whose
+  result goes out as a TrajectoryMessage (`outgoing`);
+- maneuver evaluation (`evaluate`), with the tag cross-check;
+- maneuver activation and recovery (`activate`).
+
+Agreement (the paper's cross-check, which it leaves open): after each evaluation the agent compares
+its solution with the tags its cooperative participants last sent. When some disagree, the one of
+{itself and the disagreeing participants} with the smallest id keeps its own solution; every
+other one takes the disagreeing participants' tags as fixed and picks its best reply to them. So
+in one or two evaluation rounds (0.25 s each) every pair settles on the smallest id's choice,
+never flip-flopping, and every aircraft decides the same way from the same data.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from . import dynamics as dyn
+from .evaluation import evaluate, MemberOptions
+from .flight import AutopilotCommand
+from .generation import generate
+from .prediction import (
+    maneuver_request, PRESENT_MOTION, present_motion, recovery_request, uncertainty_radius)
+
+
+import os
+LAG_ALLOWANCE = float(os.environ.get('FWCA_LAG', '0'))
+
+
+@dataclass
+class TrajectoryMessage:
+    """What one agent shares on the datalink at each prediction (10 Hz).
+
+    :param positions: (3, K, 3) m ENU, the planned trajectories at stamp + (k+1) step
+    :param tag: the sender's preferred maneuver ('' before its first evaluation)
+    :param active: the maneuver it is flying ('' when none)
+    """
+
+    sender: str
+    sequence: int
+    stamp: float
+    maneuvers: tuple
+    positions: np.ndarray
+    tag: str
+    active: str
+    wing_span: float
+    position: np.ndarray  # m ENU at stamp
+    velocity: np.ndarray  # m/s ENU at stamp
+
+
+@dataclass
+class Track:
+    """What surveillance says of one other aircraft: time s, position m, velocity m/s (ENU)."""
+
+    time: float
+    position: np.ndarray
+    velocity: np.ndarray
+    cooperative: bool
+    wing_span: float
+
+
+class Agent:
+    """The collision-avoidance agent of one cooperative aircraft.
+
+    :param aircraft_id: its id
+    :param params: airframe parameter vector (its own performance, used to predict)
+    :param algorithm: fwca_core.algorithm_config.AlgorithmConfig
+    :param dsd: m, desired separation distance of MASD = DSD + the two spans
+    :param cruise_speed: m/s, the speed its autothrottle holds
+    :param wing_span: m
+    :param message_max_age: s; a participant heard from longer ago counts as non-cooperative
+    """
+
+    def __init__(self, aircraft_id, params, algorithm, dsd, cruise_speed, wing_span,
+                 message_max_age=1.0):
+        self.id = aircraft_id
+        self.params = params
+        self.algorithm = algorithm
+        self.styles = {style.id: style for style in algorithm.maneuvers}
+        self.dsd = dsd
+        self.cruise_speed = cruise_speed
+        self.wing_span = wing_span
+        self.message_max_age = message_max_age
+        self.step = algorithm.prediction_horizon_s / algorithm.prediction_points
+        self.threats = []
+        self.tracks = {}
+        self.received = {}
+        self.candidates = []
+        self.trajectories = None  # (3, K, 3)
+        self.trajectory_maneuvers = ()
+        self.recovery_trajectory = None  # (1, K, 3) when active
+        self.prediction_time = None
+        self.solution = {}
+        self.preferred = ''
+        self.agreement = True
+        self.active = ''
+        self.sequence = 0
+        self.decisions = []
+        self.events = []  # activations and recoveries: dicts with t, id, kind, maneuver
+
+    # ---- inputs -------------------------------------------------------------------------
+    def update_tracks(self, time, ids, positions, velocities, cooperative, spans):
+        """Take a surveillance picture of the other aircraft (true states, maybe noisy)."""
+        for k, other in enumerate(ids):
+            if other != self.id:
+                self.tracks[other] = Track(time, np.asarray(positions[k], dtype=float),
+                                           np.asarray(velocities[k], dtype=float),
+                                           bool(cooperative[k]), float(spans[k]))
+
+    def receive(self, message):
+        """Keep the latest accepted datalink message of each sender."""
+        self.received[message.sender] = message
+
+    def set_threats(self, threats):
+        """Module 3, threat management: the participants chosen by threats.ThreatManager."""
+        self.threats = list(threats)
+
+    # ---- module 1: generation -------------------------------------------------------------
+    def generate(self, time, position, velocity, bank, altitude):
+        """Module 1: choose three maneuver styles from the geometry of the threats."""
+        if not self.threats:
+            self.candidates = []
+            return self.candidates
+        tracks = [self.tracks[t.id] for t in self.threats]
+        last = self.active or self.preferred or None
+        self.candidates = generate(
+            self.algorithm.maneuvers, bank, position, velocity,
+            np.array([t.position for t in tracks]), np.array([t.velocity for t in tracks]),
+            np.array([t.risk for t in self.threats]), self.algorithm.prediction_horizon_s,
+            last_preferred=last, altitude=altitude)
+        return self.candidates
+
+    # ---- module 2: prediction -------------------------------------------------------------
+    def prediction_requests(self, state, command_now, plan_row):
+        """Module 2 (first half): what to predict now, from the aircraft's dynamics state.
+
+        The three candidates; the active maneuver is predicted as it is being flown; while active
+        also the recovery to the plan (`plan_row`), which decides when the conflict is over.
+        """
+        requests = []
+        for style_id in self.candidates:
+            style = None if style_id == self.active else self.styles[style_id]
+            requests.append(maneuver_request(state, self.params, command_now, style,
+                                             self.cruise_speed))
+        if self.active:
+            requests.append(recovery_request(state, self.params, plan_row))
+        return requests
+
+    def set_predictions(self, time, positions):
+        """Module 2 (second half): take the predicted trajectories (R, K, 3)."""
+        count = len(self.candidates)
+        self.prediction_time = time
+        self.trajectories = positions[:count]
+        self.trajectory_maneuvers = tuple(self.candidates)
+        self.recovery_trajectory = positions[count:count + 1] if self.active else None
+
+    def outgoing(self, position, velocity):
+        """Return the TrajectoryMessage to share now, or None when there is nothing to share."""
+        if self.trajectories is None or not len(self.trajectory_maneuvers):
+            return None
+        self.sequence += 1
+        return TrajectoryMessage(self.id, self.sequence, self.prediction_time,
+                                 self.trajectory_maneuvers, self.trajectories, self.preferred,
+                                 self.active, self.wing_span, np.asarray(position, dtype=float),
+                                 np.asarray(velocity, dtype=float))
+
+    # ---- module 4: evaluation ------------------------------------------------------------
+    def _fresh(self, other, now):
+        message = self.received.get(other)
+        if message is None or now - message.stamp > self.message_max_age:
+            return None
+        return message
+
+    def _members(self, now):
+        members = [MemberOptions(self.id, list(self.trajectory_maneuvers), self.trajectories,
+                                 self.prediction_time, self.wing_span)]
+        for threat in self.threats:
+            message = self._fresh(threat.id, now) if self.tracks[threat.id].cooperative else None
+            if message is not None:
+                fixed = (message.maneuvers.index(message.active)
+                         if message.active in message.maneuvers else None)
+                members.append(MemberOptions(threat.id, list(message.maneuvers),
+                                             message.positions, message.stamp,
+                                             message.wing_span, fixed))
+            else:
+                track = self.tracks[threat.id]
+                # Extrapolate from the track's time on the own prediction's grid.
+                lead = self.prediction_time - track.time
+                positions = present_motion(track.position + lead * track.velocity,
+                                           track.velocity, self.algorithm.prediction_horizon_s,
+                                           self.algorithm.prediction_points)
+                members.append(MemberOptions(threat.id, [PRESENT_MOTION], positions,
+                                             self.prediction_time, track.wing_span, 0))
+        return members
+
+    def evaluate(self, now):
+        """Module 4: score every combination, choose, tag, cross-check; return the decision."""
+        if not self.threats or self.trajectories is None:
+            self.solution, self.preferred, self.agreement = {}, '', True
+            return None
+        members = self._members(now)
+        result = evaluate(members, self.algorithm.ud_a, self.algorithm.ud_b, self.step,
+                          self.algorithm.prediction_points)
+        solution = self._named(result, members, result.best)
+        disagreeing = []
+        for member in members[1:]:
+            message = self._fresh(member.id, now)
+            if message is not None and message.tag and message.tag != solution[member.id]:
+                disagreeing.append(member)
+        resolution = 'agreed' if not disagreeing else 'leader'
+        if disagreeing and min([self.id] + [m.id for m in disagreeing]) != self.id:
+            for member in disagreeing:
+                tag = self._fresh(member.id, now).tag
+                if tag in member.maneuvers:
+                    member.fixed = member.maneuvers.index(tag)
+            result = evaluate(members, self.algorithm.ud_a, self.algorithm.ud_b, self.step,
+                              self.algorithm.prediction_points)
+            solution = self._named(result, members, result.best)
+            resolution = 'follow'
+        self.solution = solution
+        self.preferred = solution[self.id]
+        self.agreement = not disagreeing
+        decision = {
+            't': round(now, 3), 'id': self.id, 'module': 'evaluation',
+            'participants': [t.id for t in self.threats],
+            'options': {m.id: list(m.maneuvers) for m in members},
+            'scores': [
+                {'combination': self._named(result, members, dict(zip(result.members, row))),
+                 'touching': bool(result.overlap[c]), 'overlap_m': round(float(result.depth[c]), 3),
+                 'cost': round(float(result.cost[c]), 6)}
+                for c, row in ((int(c), result.combinations[int(c)]) for c in result.order)],
+            'solution': solution, 'tag': self.preferred, 'agreement': self.agreement,
+            'resolution': resolution}
+        self.decisions.append(decision)
+        return decision
+
+    @staticmethod
+    def _named(result, members, choice):
+        by_id = {m.id: m for m in members}
+        return {member_id: by_id[member_id].maneuvers[int(option)]
+                for member_id, option in choice.items()}
+
+    # ---- module 5: activation ------------------------------------------------------------
+    def masd(self, other_span):
+        """Return MASD = DSD + the two wing spans, m (eq. 9), plus the lag allowance."""
+        return self.dsd + self.wing_span + other_span + LAG_ALLOWANCE
+
+    def _trajectory_of(self, other, maneuver, now):
+        """Return (positions (1, K, 3), t0) of another aircraft flying a maneuver."""
+        message = self._fresh(other, now) if self.tracks[other].cooperative else None
+        if message is not None:
+            name = maneuver if maneuver in message.maneuvers else (
+                message.active or message.tag)
+            if name in message.maneuvers:
+                k = message.maneuvers.index(name)
+                return message.positions[k:k + 1], message.stamp
+        track = self.tracks[other]
+        lead = self.prediction_time - track.time
+        return present_motion(track.position + lead * track.velocity, track.velocity,
+                              self.algorithm.prediction_horizon_s,
+                              self.algorithm.prediction_points), self.prediction_time
+
+    def _range(self, own_positions, other, maneuver, now):
+        """Return the cone-to-cone predicted minimum range to another aircraft, m (eq. 10)."""
+        from .evaluation import common_grid, pad_matrix
+        positions, t0 = self._trajectory_of(other, maneuver, now)
+        times = common_grid([self.prediction_time, t0], self.step,
+                            self.algorithm.prediction_points)
+        return float(pad_matrix(own_positions, self.prediction_time, positions, t0, times,
+                                self.algorithm.ud_a, self.algorithm.ud_b, self.step)[0, 0])
+
+    def predicted_minimum_ranges(self, maneuver, now, own_positions=None):
+        """Return {participant: (PMR m, MASD m)} for the own trajectory of `maneuver`."""
+        if own_positions is None:
+            k = self.trajectory_maneuvers.index(maneuver)
+            own_positions = self.trajectories[k:k + 1]
+        return {t.id: (self._range(own_positions, t.id, self.solution.get(t.id, ''), now),
+                       self.masd(self.tracks[t.id].wing_span)) for t in self.threats}
+
+    def activate(self, now, plan):
+        """Module 5: return the AutopilotCommand to fly now, or None to keep flying.
+
+        Activates the preferred maneuver when its PMR to some participant falls below MASD;
+        while active, switches to a new preferred maneuver only when the active one no longer
+        keeps MASD and the new one does better; recovers to `plan` (an AutopilotCommand 'hold')
+        once the recovery trajectory keeps MASD to every participant over the whole horizon (the
+        conflict is gone), so recovering cannot lead back into it.
+        """
+        if self.trajectories is None:
+            return None
+        if not self.active:
+            if not self.preferred or self.preferred not in self.trajectory_maneuvers:
+                return None
+            ranges = self.predicted_minimum_ranges(self.preferred, now)
+            if not any(pmr < masd for pmr, masd in ranges.values()):
+                return None
+            return self._start(now, self.preferred, ranges, 'activation')
+        if not self.threats:
+            return self._recover(now, plan, {})
+        if self.recovery_trajectory is not None:
+            ranges = self.predicted_minimum_ranges('', now, self.recovery_trajectory)
+            if all(pmr >= masd for pmr, masd in ranges.values()):
+                return self._recover(now, plan, ranges)
+        if self.preferred and self.preferred != self.active and \
+                self.preferred in self.trajectory_maneuvers:
+            current = self.predicted_minimum_ranges(self.active, now)
+            if any(pmr < masd for pmr, masd in current.values()):
+                proposed = self.predicted_minimum_ranges(self.preferred, now)
+                if min(p for p, _ in proposed.values()) > min(p for p, _ in current.values()):
+                    return self._start(now, self.preferred, proposed, 'switch')
+        return None
+
+    def _start(self, now, maneuver, ranges, kind):
+        self.active = maneuver
+        style = self.styles[maneuver]
+        self.events.append({'t': round(now, 3), 'id': self.id, 'kind': kind,
+                            'maneuver': maneuver, 'ranges': _rounded(ranges)})
+        return AutopilotCommand(mode='maneuver', bank_increment=style.bank_increment_rad,
+                                load_factor=style.load_factor, maneuver=maneuver)
+
+    def _recover(self, now, plan, ranges):
+        self.events.append({'t': round(now, 3), 'id': self.id, 'kind': 'recovery',
+                            'maneuver': self.active, 'ranges': _rounded(ranges)})
+        self.active = ''
+        self.preferred = ''
+        return plan
+
+
+def _rounded(ranges):
+    return {k: [round(pmr, 3), round(masd, 3)] for k, (pmr, masd) in ranges.items()}
+
+
+def own_kinematics(state):
+    """Return (position m, velocity m/s, bank rad, altitude m) ENU of a dynamics state row."""
+    from .flight import truth_enu
+    position, velocity, _, _ = truth_enu(state[None, :])
+    q0, q1, q2, q3 = state[dyn.X_Q0:dyn.X_Q3 + 1]
+    bank = math.atan2(2.0 * (q2 * q3 + q0 * q1), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
+    return position[0], velocity[0], bank, float(position[0, 2])
+
+
+def ud(dt, algorithm):
+    """Return UD(dt), m, with the configured coefficients (convenience for logs and tests)."""
+    return uncertainty_radius(dt, algorithm.ud_a, algorithm.ud_b)

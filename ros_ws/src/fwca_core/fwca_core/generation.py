@@ -1,0 +1,101 @@
+"""Maneuver generation (paper section 3): three of the nine maneuver styles, from geometry alone.
+
+No datalink is needed: each threat's closest point of approach (CPA), extrapolated from present
+positions and velocities over the horizon, is projected onto the plane normal to the host's
+velocity, which says whether it passes above or below, left or right (a threat dead ahead or dead
+behind has no such offset). Each style has an escape direction in that plane: a roll-and-pull
+lifts the aircraft along its lift vector after the roll, (right, up) = (sin bank', cos bank'); the
+dive pushes against it at half strength (-0.5 g); maintain does not move it. A style scores
+well when its escape direction points away from the risk-weighted CPA offsets. The best three are
+kept, ties in a fixed order of preference (pull up, then the hardest rolls), and the last
+preferred style always stays among them (section 6: continuity between frames).
+"""
+
+import math
+
+import numpy as np
+
+# Tie order when geometry does not decide (dead-ahead threats): climb first (paper section 3:
+# climbing is the safe side), then the hardest rolls, the gentler ones, and last dive and maintain.
+PREFERENCE = ('roll_pull_0', 'roll_pull_-90', 'roll_pull_+90', 'roll_pull_-60', 'roll_pull_+60',
+              'roll_pull_-30', 'roll_pull_+30', 'dive', 'maintain')
+CHOSEN = 3
+MIN_OFFSET = 1.0  # m: a CPA offset smaller than this gives no direction
+MIN_DIVE_ALTITUDE = 300.0  # m: below it a dive is never offered (ground collision risk)
+
+
+def velocity_frame(velocity):
+    """Return unit vectors (forward, right, up) of the host's velocity frame, ENU."""
+    forward = np.asarray(velocity, dtype=float)
+    forward = forward / max(np.linalg.norm(forward), 1e-9)
+    up_world = np.array([0.0, 0.0, 1.0])
+    right = np.cross(forward, up_world)
+    if np.linalg.norm(right) < 1e-6:  # flying vertically: any horizontal right will do
+        right = np.array([1.0, 0.0, 0.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    return forward, right, up
+
+
+def cpa_offsets(own_position, own_velocity, positions, velocities, horizon):
+    """Return (K, 2) offsets (right, up), m, of each threat at its CPA within the horizon."""
+    dp = np.asarray(positions, dtype=float) - own_position
+    dv = np.asarray(velocities, dtype=float) - own_velocity
+    speed_sq = np.einsum('ij,ij->i', dv, dv)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        t_cpa = np.where(speed_sq > 1e-9, -np.einsum('ij,ij->i', dp, dv) / speed_sq, 0.0)
+    t_cpa = np.clip(t_cpa, 0.0, horizon)
+    at_cpa = dp + dv * t_cpa[:, None]
+    _, right, up = velocity_frame(own_velocity)
+    return np.stack([at_cpa @ right, at_cpa @ up], axis=1)
+
+
+def escape_directions(styles, bank):
+    """Return (9, 2) escape directions (right, up) of the styles at the present bank, rad."""
+    directions = []
+    for style in styles:
+        if style.load_factor is None:  # maintain
+            directions.append((0.0, 0.0))
+        elif style.load_factor < 0.0:  # dive: pushes against the present lift vector
+            directions.append((-0.5 * math.sin(bank), -0.5 * math.cos(bank)))
+        else:
+            new_bank = bank + style.bank_increment_rad
+            directions.append((math.sin(new_bank), math.cos(new_bank)))
+    return np.array(directions)
+
+
+def generate(styles, bank, own_position, own_velocity, threat_positions, threat_velocities,
+             risks, horizon, last_preferred=None, altitude=None):
+    """Return the ids of the three styles to predict, in the pool's order.
+
+    :param styles: the maneuver pool (AlgorithmConfig.maneuvers)
+    :param bank: host's bank angle, rad
+    :param own_position: (3,) m ENU; own_velocity: (3,) m/s ENU
+    :param threat_positions: (K, 3) m; threat_velocities: (K, 3) m/s; risks: (K,) 1/s
+    :param horizon: s, how far ahead a CPA counts
+    :param last_preferred: id of the last preferred style, kept among the three
+    :param altitude: m; below MIN_DIVE_ALTITUDE the dive is left out
+    """
+    ids = [style.id for style in styles]
+    rank = {style_id: PREFERENCE.index(style_id) if style_id in PREFERENCE else len(PREFERENCE)
+            for style_id in ids}
+    scores = np.zeros(len(styles))
+    if len(risks):
+        offsets = cpa_offsets(own_position, own_velocity, threat_positions, threat_velocities,
+                              horizon)
+        norms = np.linalg.norm(offsets, axis=1)
+        units = np.where(norms[:, None] > MIN_OFFSET, offsets / np.maximum(norms, 1e-9)[:, None],
+                         0.0)
+        pull = (np.asarray(risks, dtype=float)[:, None] * units).sum(axis=0)
+        # Moving toward where the threats pass is bad: score = alignment with the threats.
+        scores = escape_directions(styles, bank) @ pull
+    allowed = [k for k, style_id in enumerate(ids)
+               if not (style_id == 'dive' and altitude is not None
+                       and altitude < MIN_DIVE_ALTITUDE)]
+    # Scores are rounded so that float noise never reorders geometric ties differently on
+    # different aircraft.
+    order = sorted(allowed, key=lambda k: (round(float(scores[k]), 9), rank[ids[k]], ids[k]))
+    chosen = [ids[k] for k in order[:CHOSEN]]
+    if last_preferred in ids and last_preferred not in chosen:
+        chosen[-1] = last_preferred
+    return [style_id for style_id in ids if style_id in chosen]

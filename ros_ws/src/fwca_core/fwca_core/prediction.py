@@ -1,0 +1,87 @@
+"""Trajectory prediction (paper section 4): the planned trajectories of candidate maneuvers.
+
+Each trajectory is the aircraft's own 6DOF model and autopilot (`dynamics.closed_loop_derivative`,
+with that aircraft's airframe parameters) flown from its present state with the maneuver's command,
+sampled at `points` instants dt = horizon / points ... horizon, each with the cone radius
+UD(dt) = a dt^2 + b dt (eq. 11). Every requested trajectory of every aircraft goes through one
+compiled RK4 call per sample instant, one RK4 step per sample: at 0.1 s steps the positions differ
+from a 0.005 s integration by under 6 cm over 5 s for every style (docs/algorithm.md), far inside
+the cones.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import dynamics as dyn
+from .flight import AutopilotCommand, command_row
+
+PRESENT_MOTION = 'present_motion'  # the one "maneuver" of an aircraft that does not cooperate
+CONTINUE = 'continue'  # the command being flown, unchanged
+RECOVERY = 'recovery'  # back to the original heading and altitude
+
+
+def uncertainty_radius(dt, a, b):
+    """Return the cone radius UD(dt) = a dt^2 + b dt, m (eq. 11); dt in s, a m/s^2, b m/s."""
+    dt = np.asarray(dt, dtype=float)
+    return a * dt * dt + b * dt
+
+
+@dataclass(frozen=True)
+class PredictionRequest:
+    """One trajectory to predict: start state (dynamics), airframe params, command row."""
+
+    state: np.ndarray
+    params: np.ndarray
+    command: np.ndarray
+
+
+def maneuver_request(state, params, command_now, style, cruise_speed):
+    """Return the PredictionRequest of flying `style` from `state` (style None: keep flying).
+
+    :param command_now: the command row being flown (for CONTINUE)
+    :param style: an algorithm_config.ManeuverStyle, or None to continue the present command
+    :param cruise_speed: m/s, the speed the autothrottle holds
+    """
+    if style is None:
+        return PredictionRequest(state.copy(), params, command_now.copy())
+    command = AutopilotCommand(mode='maneuver', bank_increment=style.bank_increment_rad,
+                               load_factor=style.load_factor, maneuver=style.id)
+    row, start = command_row(command, state, params)
+    row[dyn.C_SPEED] = cruise_speed
+    return PredictionRequest(start, params, row)
+
+
+def recovery_request(state, params, hold_row):
+    """Return the PredictionRequest of going back to a hold command row (heading, altitude)."""
+    command = AutopilotCommand(mode='hold')
+    _, start = command_row(command, state, params)
+    return PredictionRequest(start, params, hold_row.copy())
+
+
+def predict(requests, horizon, points):
+    """Fly every request; return (R, points, 3) ENU positions, m, at dt = horizon/points ... horizon.
+
+    All requests, of any number of aircraft, are integrated together.
+    """
+    if not requests:
+        return np.zeros((0, points, 3))
+    states = np.array([r.state for r in requests])
+    commands = np.array([r.command for r in requests])
+    params = np.array([r.params for r in requests])
+    step = horizon / points
+    out = np.empty((len(requests), points, 3))
+    for k in range(points):
+        dyn.step_rk4(states, commands, params, step, 1)
+        # NED -> ENU
+        out[:, k, 0] = states[:, dyn.X_EAST]
+        out[:, k, 1] = states[:, dyn.X_NORTH]
+        out[:, k, 2] = -states[:, dyn.X_DOWN]
+    return out
+
+
+def present_motion(position, velocity, horizon, points):
+    """Return (1, points, 3): straight-line extrapolation of a non-cooperative aircraft, m ENU."""
+    dt = np.arange(1, points + 1) * (horizon / points)
+    return (np.asarray(position, dtype=float)[None, :]
+            + dt[:, None] * np.asarray(velocity, dtype=float)[None, :])[None]

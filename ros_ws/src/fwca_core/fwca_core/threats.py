@@ -1,0 +1,84 @@
+"""Threat management (paper section 5, ALGORITHM.md "Formulas"): who is a participant.
+
+Risk R = RS / RD with RD the distance between the two positions and RS the closing speed,
+RS = -(dp . dv) / |dp|, dp = p_T - p_A, dv = v_T - v_A, positive when approaching. Separating
+aircraft (RS <= 0) are no threat. The `max_participants` largest R become the participants.
+
+Only aircraft within `neighbourhood_radius` are scored, found with a k-d tree (scipy), so the cost
+over a swarm of N is O(N log N) rather than all N^2 pairs.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+@dataclass(frozen=True)
+class Threat:
+    """One scored threat: its id, risk R (1/s), distance RD (m) and closing speed RS (m/s)."""
+
+    id: str  # noqa: A003 - the aircraft id
+    risk: float
+    distance: float
+    closing_speed: float
+
+
+def risk(own_position, own_velocity, positions, velocities):
+    """Return (R 1/s, RD m, RS m/s) arrays of targets relative to one aircraft.
+
+    :param own_position: (3,) m; own_velocity: (3,) m/s
+    :param positions: (K, 3) m; velocities: (K, 3) m/s of the targets
+    """
+    relative_position = np.asarray(positions, dtype=float) - own_position
+    relative_velocity = np.asarray(velocities, dtype=float) - own_velocity
+    distance = np.linalg.norm(relative_position, axis=-1)
+    safe_distance = np.maximum(distance, 1e-9)
+    closing = -np.einsum('ij,ij->i', relative_position, relative_velocity) / safe_distance
+    return closing / safe_distance, distance, closing
+
+
+def rank_threats(ids, risks, distances, closing, max_participants):
+    """Return the most imminent Threats, best first; ties broken by id (same on every aircraft)."""
+    candidates = [
+        Threat(ids[k], float(risks[k]), float(distances[k]), float(closing[k]))
+        for k in range(len(ids)) if closing[k] > 0.0]
+    candidates.sort(key=lambda threat: (-threat.risk, threat.id))
+    return candidates[:max_participants]
+
+
+class ThreatManager:
+    """Scores every aircraft near each host; one call for a whole swarm.
+
+    :param neighbourhood_radius: m; aircraft further away are not scored. Two aircraft closing at
+        up to 2 x 120 m/s cover 1200 m in the 5 s horizon, so the default 1500 m misses none
+        that could conflict within it.
+    """
+
+    def __init__(self, max_participants=3, neighbourhood_radius=1500.0):
+        self.max_participants = max_participants
+        self.neighbourhood_radius = neighbourhood_radius
+
+    def participants(self, host_indices, ids, positions, velocities):
+        """Return, for each host index, its list of Threats among all aircraft given.
+
+        :param host_indices: indices (into ids/positions) of the aircraft that need an answer
+        :param ids: every aircraft's id, (N,)
+        :param positions: (N, 3) m, ENU; velocities: (N, 3) m/s, ENU
+        """
+        positions = np.asarray(positions, dtype=float)
+        velocities = np.asarray(velocities, dtype=float)
+        tree = cKDTree(positions)
+        neighbours = tree.query_ball_point(positions[list(host_indices)],
+                                           self.neighbourhood_radius)
+        result = []
+        for host, near in zip(host_indices, neighbours):
+            others = [k for k in near if k != host]
+            if not others:
+                result.append([])
+                continue
+            r, d, rs = risk(positions[host], velocities[host], positions[others],
+                            velocities[others])
+            result.append(rank_threats([ids[k] for k in others], r, d, rs,
+                                       self.max_participants))
+        return result
