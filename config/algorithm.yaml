@@ -55,3 +55,11 @@ datalink:
   range: 1500.0            # m: receivers further from the sender than this hear nothing
   max_age: 1.0             # s: older messages are dropped; a participant not heard from for
                            # this long is treated as non-cooperative
+
+activation:                # maneuver activation (paper section 7) and what follows it
+  # m: PMR is compared with MASD plus this allowance. The paper builds its safe distance as MASD
+  # plus 2 x 10 m of position lag (0.1 s at up to 100 m/s, each side); without the allowance a run
+  # keeps MASD (40 m) but not the 60 m it is judged by (docs/algorithm.md has both measured).
+  lag_allowance: 20.0
+  min_dwell: 1.0           # s: a maneuver is flown at least this long before it is switched
+  switch_gain: 1.0         # m: a switch must improve the PMR by at least this much

@@ -25,15 +25,11 @@ import math
 import numpy as np
 
 from . import dynamics as dyn
-from .evaluation import evaluate, MemberOptions
+from .evaluation import common_grid, evaluate, MemberOptions, pad_matrix
 from .flight import AutopilotCommand
 from .generation import generate
 from .prediction import (
     maneuver_request, PRESENT_MOTION, present_motion, recovery_request, uncertainty_radius)
-
-
-import os
-LAG_ALLOWANCE = float(os.environ.get('FWCA_LAG', '0'))
 
 
 @dataclass
@@ -43,6 +39,8 @@ class TrajectoryMessage:
     :param positions: (3, K, 3) m ENU, the planned trajectories at stamp + (k+1) step
     :param tag: the sender's preferred maneuver ('' before its first evaluation)
     :param active: the maneuver it is flying ('' when none)
+    :param current: (K, 3) m ENU, what it flies if nothing changes (its plan, or its maneuver)
+    :param recovery: (K, 3) m ENU, its way back to its plan while active, else None
     """
 
     sender: str
@@ -55,6 +53,8 @@ class TrajectoryMessage:
     wing_span: float
     position: np.ndarray  # m ENU at stamp
     velocity: np.ndarray  # m/s ENU at stamp
+    current: np.ndarray = None
+    recovery: np.ndarray = None
 
 
 @dataclass
@@ -98,6 +98,13 @@ class Agent:
         self.trajectories = None  # (3, K, 3)
         self.trajectory_maneuvers = ()
         self.recovery_trajectory = None  # (1, K, 3) when active
+        self.current_trajectory = None  # (1, K, 3): the command being flown, continued
+        self.active_since = None
+        self.threshold_extra = algorithm.lag_allowance_m
+        self.last_margin = None  # (time s, worst PMR - threshold m) at the last activation check
+        self.conflict = set()  # every participant since the activation
+        self.participant_since = {}  # id -> time it became a participant
+        self.heard = set()  # participants whose trajectories the last evaluation used
         self.prediction_time = None
         self.solution = {}
         self.preferred = ''
@@ -120,9 +127,23 @@ class Agent:
         """Keep the latest accepted datalink message of each sender."""
         self.received[message.sender] = message
 
-    def set_threats(self, threats):
+    def set_threats(self, threats, now=None):
         """Module 3, threat management: the participants chosen by threats.ThreatManager."""
         self.threats = list(threats)
+        if now is not None:
+            self.participant_since = {t.id: self.participant_since.get(t.id, now)
+                                      for t in self.threats}
+
+    def _awaiting(self, now):
+        """Return whether a cooperative participant has not been heard yet, within max age.
+
+        A new participant gets one message age to be heard (its trajectories used in an
+        evaluation) before this aircraft acts alone on its present motion: at the start of a run
+        nobody has heard anybody yet.
+        """
+        return any(self.tracks[t.id].cooperative and t.id not in self.heard
+                   and now - self.participant_since.get(t.id, now) < self.message_max_age
+                   for t in self.threats)
 
     # ---- module 1: generation -------------------------------------------------------------
     def generate(self, time, position, velocity, bank, altitude):
@@ -143,8 +164,9 @@ class Agent:
     def prediction_requests(self, state, command_now, plan_row):
         """Module 2 (first half): what to predict now, from the aircraft's dynamics state.
 
-        The three candidates; the active maneuver is predicted as it is being flown; while active
-        also the recovery to the plan (`plan_row`), which decides when the conflict is over.
+        The three candidates (the active maneuver is predicted as it is being flown), then what
+        the aircraft flies if nothing changes (when not active: its plan), or while active the
+        recovery to the plan (`plan_row`), which decides when the conflict is over.
         """
         requests = []
         for style_id in self.candidates:
@@ -153,6 +175,9 @@ class Agent:
                                              self.cruise_speed))
         if self.active:
             requests.append(recovery_request(state, self.params, plan_row))
+        else:
+            requests.append(maneuver_request(state, self.params, command_now, None,
+                                             self.cruise_speed))
         return requests
 
     def set_predictions(self, time, positions):
@@ -161,17 +186,26 @@ class Agent:
         self.prediction_time = time
         self.trajectories = positions[:count]
         self.trajectory_maneuvers = tuple(self.candidates)
-        self.recovery_trajectory = positions[count:count + 1] if self.active else None
+        extra = positions[count:count + 1]
+        if self.active:
+            self.recovery_trajectory = extra
+            self.current_trajectory = self.trajectories[
+                self.trajectory_maneuvers.index(self.active)][None]
+        else:
+            self.recovery_trajectory = None
+            self.current_trajectory = extra
 
     def outgoing(self, position, velocity):
         """Return the TrajectoryMessage to share now, or None when there is nothing to share."""
         if self.trajectories is None or not len(self.trajectory_maneuvers):
             return None
         self.sequence += 1
-        return TrajectoryMessage(self.id, self.sequence, self.prediction_time,
-                                 self.trajectory_maneuvers, self.trajectories, self.preferred,
-                                 self.active, self.wing_span, np.asarray(position, dtype=float),
-                                 np.asarray(velocity, dtype=float))
+        return TrajectoryMessage(
+            self.id, self.sequence, self.prediction_time, self.trajectory_maneuvers,
+            self.trajectories, self.preferred, self.active, self.wing_span,
+            np.asarray(position, dtype=float), np.asarray(velocity, dtype=float),
+            self.current_trajectory[0],
+            None if self.recovery_trajectory is None else self.recovery_trajectory[0])
 
     # ---- module 4: evaluation ------------------------------------------------------------
     def _fresh(self, other, now):
@@ -208,6 +242,7 @@ class Agent:
             self.solution, self.preferred, self.agreement = {}, '', True
             return None
         members = self._members(now)
+        self.heard = {m.id for m in members[1:] if m.maneuvers != [PRESENT_MOTION]}
         result = evaluate(members, self.algorithm.ud_a, self.algorithm.ud_b, self.step,
                           self.algorithm.prediction_points)
         solution = self._named(result, members, result.best)
@@ -251,76 +286,118 @@ class Agent:
 
     # ---- module 5: activation ------------------------------------------------------------
     def masd(self, other_span):
-        """Return MASD = DSD + the two wing spans, m (eq. 9), plus the lag allowance."""
-        return self.dsd + self.wing_span + other_span + LAG_ALLOWANCE
+        """Return MASD = DSD + the two wing spans, m (eq. 9)."""
+        return self.dsd + self.wing_span + other_span
 
-    def _trajectory_of(self, other, maneuver, now):
-        """Return (positions (1, K, 3), t0) of another aircraft flying a maneuver."""
+    def threshold(self, other_span):
+        """Return what PMR is compared with: MASD plus the configured lag allowance, m."""
+        return self.masd(other_span) + self.threshold_extra
+
+    def _futures(self, other, maneuver, now, kind):
+        """Return [(positions (1, K, 3), t0)] another aircraft may fly.
+
+        kind 'chosen': the maneuver the evaluation chose for it (or its tag / active one);
+        kind 'recovery check': what it flies if nothing changes, and, while it is active, its
+        recovery too (it may recover at the same moment as this aircraft).
+        """
         message = self._fresh(other, now) if self.tracks[other].cooperative else None
-        if message is not None:
-            name = maneuver if maneuver in message.maneuvers else (
-                message.active or message.tag)
-            if name in message.maneuvers:
-                k = message.maneuvers.index(name)
-                return message.positions[k:k + 1], message.stamp
-        track = self.tracks[other]
-        lead = self.prediction_time - track.time
-        return present_motion(track.position + lead * track.velocity, track.velocity,
-                              self.algorithm.prediction_horizon_s,
-                              self.algorithm.prediction_points), self.prediction_time
+        if message is None:
+            track = self.tracks[other]
+            lead = self.prediction_time - track.time
+            return [(present_motion(track.position + lead * track.velocity, track.velocity,
+                                    self.algorithm.prediction_horizon_s,
+                                    self.algorithm.prediction_points), self.prediction_time)]
+        if kind == 'recovery check':
+            futures = [(message.current[None], message.stamp)]
+            if message.recovery is not None:
+                futures.append((message.recovery[None], message.stamp))
+            return futures
+        name = maneuver if maneuver in message.maneuvers else (message.active or message.tag)
+        if name in message.maneuvers:
+            k = message.maneuvers.index(name)
+            return [(message.positions[k:k + 1], message.stamp)]
+        return [(message.current[None], message.stamp)]
 
-    def _range(self, own_positions, other, maneuver, now):
-        """Return the cone-to-cone predicted minimum range to another aircraft, m (eq. 10)."""
-        from .evaluation import common_grid, pad_matrix
-        positions, t0 = self._trajectory_of(other, maneuver, now)
+    def _range(self, own_positions, positions, t0):
+        """Return the cone-to-cone predicted minimum range, m (eq. 10, radii subtracted)."""
         times = common_grid([self.prediction_time, t0], self.step,
                             self.algorithm.prediction_points)
         return float(pad_matrix(own_positions, self.prediction_time, positions, t0, times,
-                                self.algorithm.ud_a, self.algorithm.ud_b, self.step)[0, 0])
+                                self.algorithm.ud_a, self.algorithm.ud_b, self.step).min())
 
-    def predicted_minimum_ranges(self, maneuver, now, own_positions=None):
-        """Return {participant: (PMR m, MASD m)} for the own trajectory of `maneuver`."""
-        if own_positions is None:
-            k = self.trajectory_maneuvers.index(maneuver)
-            own_positions = self.trajectories[k:k + 1]
-        return {t.id: (self._range(own_positions, t.id, self.solution.get(t.id, ''), now),
-                       self.masd(self.tracks[t.id].wing_span)) for t in self.threats}
+    def predicted_minimum_ranges(self, own_positions, now, kind='chosen', others=None):
+        """Return {aircraft: (PMR m, threshold m)} of an own trajectory (1, K, 3).
+
+        :param others: ids to check (default: the participants)
+        """
+        ranges = {}
+        others = [t.id for t in self.threats] if others is None else sorted(others)
+        for other in others:
+            futures = self._futures(other, self.solution.get(other, ''), now, kind)
+            pmr = min(self._range(own_positions, positions, t0) for positions, t0 in futures)
+            ranges[other] = (pmr, self.threshold(self.tracks[other].wing_span))
+        return ranges
+
+    def _own(self, maneuver):
+        k = self.trajectory_maneuvers.index(maneuver)
+        return self.trajectories[k:k + 1]
 
     def activate(self, now, plan):
         """Module 5: return the AutopilotCommand to fly now, or None to keep flying.
 
-        Activates the preferred maneuver when its PMR to some participant falls below MASD;
-        while active, switches to a new preferred maneuver only when the active one no longer
-        keeps MASD and the new one does better; recovers to `plan` (an AutopilotCommand 'hold')
-        once the recovery trajectory keeps MASD to every participant over the whole horizon (the
-        conflict is gone), so recovering cannot lead back into it.
+        Activates the preferred maneuver when its PMR to some participant falls below the
+        threshold (MASD + lag allowance), or would by the next check at the rate it is
+        falling. While active: recovers to `plan` (an AutopilotCommand
+        'hold') once the recovery trajectory keeps the threshold to every aircraft that has been a
+        participant since the activation, over the
+        whole horizon, against what each participant flies if nothing changes and against its own
+        recovery (the conflict is gone, and recovering cannot lead back into it); otherwise,
+        after `min_dwell`, switches to a new preferred maneuver when the active one no longer
+        keeps the threshold and the new one improves the PMR by `switch_gain`.
         """
         if self.trajectories is None:
             return None
         if not self.active:
-            if not self.preferred or self.preferred not in self.trajectory_maneuvers:
+            if not self.threats or not self.preferred or \
+                    self.preferred not in self.trajectory_maneuvers:
+                self.last_margin = None
                 return None
-            ranges = self.predicted_minimum_ranges(self.preferred, now)
-            if not any(pmr < masd for pmr, masd in ranges.values()):
+            if self._awaiting(now):
+                return None
+            ranges = self.predicted_minimum_ranges(self._own(self.preferred), now)
+            margin = min(pmr - limit for pmr, limit in ranges.values())
+            previous, self.last_margin = self.last_margin, (now, margin)
+            # The check runs every activation period: act now if, at the rate the margin is
+            # shrinking, it would be gone by the next check (else the late check costs up to
+            # closing speed x period of separation).
+            period = 1.0 / self.algorithm.activation_rate_hz
+            trend = 0.0
+            if previous is not None and 0.0 < now - previous[0] <= 1.5 * period:
+                trend = (margin - previous[1]) / (now - previous[0]) * period
+            if margin >= 0.0 and margin + min(trend, 0.0) >= 0.0:
                 return None
             return self._start(now, self.preferred, ranges, 'activation')
-        if not self.threats:
-            return self._recover(now, plan, {})
+        self.conflict.update(t.id for t in self.threats)
         if self.recovery_trajectory is not None:
-            ranges = self.predicted_minimum_ranges('', now, self.recovery_trajectory)
-            if all(pmr >= masd for pmr, masd in ranges.values()):
+            ranges = self.predicted_minimum_ranges(self.recovery_trajectory, now,
+                                                   'recovery check', self.conflict)
+            if all(pmr >= limit for pmr, limit in ranges.values()):
                 return self._recover(now, plan, ranges)
-        if self.preferred and self.preferred != self.active and \
+        dwelt = now - self.active_since >= self.algorithm.min_dwell_s - 1e-9
+        if dwelt and self.threats and self.preferred and self.preferred != self.active and \
                 self.preferred in self.trajectory_maneuvers:
-            current = self.predicted_minimum_ranges(self.active, now)
-            if any(pmr < masd for pmr, masd in current.values()):
-                proposed = self.predicted_minimum_ranges(self.preferred, now)
-                if min(p for p, _ in proposed.values()) > min(p for p, _ in current.values()):
+            current = self.predicted_minimum_ranges(self._own(self.active), now)
+            if any(pmr < limit for pmr, limit in current.values()):
+                proposed = self.predicted_minimum_ranges(self._own(self.preferred), now)
+                worst_now = min(p for p, _ in current.values())
+                if min(p for p, _ in proposed.values()) >= worst_now + \
+                        self.algorithm.switch_gain_m:
                     return self._start(now, self.preferred, proposed, 'switch')
         return None
 
     def _start(self, now, maneuver, ranges, kind):
         self.active = maneuver
+        self.active_since = now
         style = self.styles[maneuver]
         self.events.append({'t': round(now, 3), 'id': self.id, 'kind': kind,
                             'maneuver': maneuver, 'ranges': _rounded(ranges)})
@@ -331,12 +408,16 @@ class Agent:
         self.events.append({'t': round(now, 3), 'id': self.id, 'kind': 'recovery',
                             'maneuver': self.active, 'ranges': _rounded(ranges)})
         self.active = ''
+        self.active_since = None
         self.preferred = ''
+        self.conflict = set()
+        self.last_margin = None
         return plan
 
 
 def _rounded(ranges):
-    return {k: [round(pmr, 3), round(masd, 3)] for k, (pmr, masd) in ranges.items()}
+    return {k: [round(float(pmr), 3), round(float(limit), 3)] for k, (pmr, limit) in
+            ranges.items()}
 
 
 def own_kinematics(state):

@@ -36,6 +36,7 @@ _LAYOUT = {
     'world': ('integration_step', 'truth_rate'),
     'surveillance': ('neighbourhood_radius', 'noise'),
     'datalink': ('range', 'max_age'),
+    'activation': ('lag_allowance', 'min_dwell', 'switch_gain'),
 }
 _MANEUVER_KEYS = ('id', 'bank_increment_deg', 'load_factor')
 
@@ -83,6 +84,9 @@ class AlgorithmConfig:
     surveillance_noise_m: float
     datalink_range_m: float
     message_max_age_s: float
+    lag_allowance_m: float
+    min_dwell_s: float
+    switch_gain_m: float
     source: Path
 
     @property
@@ -215,6 +219,13 @@ class _ConfigChecker(_Checker):
                                   'surveillance.noise', 0.0, strict=False)
         link_range = self.positive('datalink', 'range')
         max_age = self.positive('datalink', 'max_age')
+        activation = {}
+        for key in _LAYOUT['activation']:
+            if key in self.section('activation'):
+                field = f'activation.{key}'
+                activation[key] = self.at_least(
+                    self.number(self.section('activation')[key], field), field, 0.0,
+                    strict=False)
         if self.problems:
             return None
         return AlgorithmConfig(
@@ -224,7 +235,9 @@ class _ConfigChecker(_Checker):
             prediction_points=points, ud_a=ud['a'], ud_b=ud['b'], dsd_m=dsd,
             max_participants=participants, maneuvers=maneuvers, integration_step_s=step,
             truth_rate_hz=truth_rate, neighbourhood_radius_m=radius, surveillance_noise_m=noise,
-            datalink_range_m=link_range, message_max_age_s=max_age, source=source)
+            datalink_range_m=link_range, message_max_age_s=max_age,
+            lag_allowance_m=activation['lag_allowance'], min_dwell_s=activation['min_dwell'],
+            switch_gain_m=activation['switch_gain'], source=source)
 
     def maneuvers(self, value):
         if not isinstance(value, (list, tuple)):

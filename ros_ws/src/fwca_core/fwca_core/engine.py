@@ -142,7 +142,7 @@ class Engine:
             found = self.threat_manager.participants(self.agent_index, self.ids, seen,
                                                      truth.velocity)
             for agent, threats in zip(agents, found):
-                agent.set_threats(threats)
+                agent.set_threats(threats, now)
         if self._due('generation', tick):
             for agent, i in zip(agents, self.agent_index):
                 position, velocity, bank, altitude = own_kinematics(self.world.states[i])
