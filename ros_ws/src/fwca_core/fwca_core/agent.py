@@ -29,7 +29,12 @@ from .evaluation import common_grid, evaluate, MemberOptions, pad_matrix
 from .flight import AutopilotCommand
 from .generation import generate
 from .prediction import (
-    maneuver_request, PRESENT_MOTION, present_motion, recovery_request, uncertainty_radius)
+    maneuver_request,
+    PRESENT_MOTION,
+    present_motion,
+    recovery_request,
+    uncertainty_radius,
+)
 
 
 @dataclass
@@ -128,7 +133,7 @@ class Agent:
         self.received[message.sender] = message
 
     def set_threats(self, threats, now=None):
-        """Module 3, threat management: the participants chosen by threats.ThreatManager."""
+        """Take the participants threats.ThreatManager chose (module 3, threat management)."""
         self.threats = list(threats)
         if now is not None:
             self.participant_since = {t.id: self.participant_since.get(t.id, now)
@@ -147,7 +152,7 @@ class Agent:
 
     # ---- module 1: generation -------------------------------------------------------------
     def generate(self, time, position, velocity, bank, altitude):
-        """Module 1: choose three maneuver styles from the geometry of the threats."""
+        """Choose three maneuver styles from the threats' geometry (module 1, generation)."""
         if not self.threats:
             self.candidates = []
             return self.candidates
@@ -162,7 +167,7 @@ class Agent:
 
     # ---- module 2: prediction -------------------------------------------------------------
     def prediction_requests(self, state, command_now, plan_row):
-        """Module 2 (first half): what to predict now, from the aircraft's dynamics state.
+        """Return what to predict now, from the dynamics state (module 2, first half).
 
         The three candidates (the active maneuver is predicted as it is being flown), then what
         the aircraft flies if nothing changes (when not active: its plan), or while active the
@@ -181,7 +186,7 @@ class Agent:
         return requests
 
     def set_predictions(self, time, positions):
-        """Module 2 (second half): take the predicted trajectories (R, K, 3)."""
+        """Take the predicted trajectories (R, K, 3) (module 2, second half)."""
         count = len(self.candidates)
         self.prediction_time = time
         self.trajectories = positions[:count]
@@ -236,13 +241,23 @@ class Agent:
                                              self.prediction_time, track.wing_span, 0))
         return members
 
-    def evaluate(self, now):
-        """Module 4: score every combination, choose, tag, cross-check; return the decision."""
+    def evaluate(self, now, trigger='schedule'):
+        """Score every combination, choose, tag, cross-check (module 4); return the decision.
+
+        :param trigger: 'schedule' (the 4 Hz clock) or 'activation' (the check before a maneuver,
+            which takes every participant's tag as fixed and picks the best reply to them)
+        """
         if not self.threats or self.trajectories is None:
             self.solution, self.preferred, self.agreement = {}, '', True
             return None
         members = self._members(now)
         self.heard = {m.id for m in members[1:] if m.maneuvers != [PRESENT_MOTION]}
+        if trigger == 'activation':
+            # About to fly: reply best to what each participant has declared it will fly.
+            for member in members[1:]:
+                message = self._fresh(member.id, now)
+                if message is not None and message.tag in member.maneuvers:
+                    member.fixed = member.maneuvers.index(message.tag)
         result = evaluate(members, self.algorithm.ud_a, self.algorithm.ud_b, self.step,
                           self.algorithm.prediction_points)
         solution = self._named(result, members, result.best)
@@ -265,12 +280,16 @@ class Agent:
         self.preferred = solution[self.id]
         self.agreement = not disagreeing
         decision = {
-            't': round(now, 3), 'id': self.id, 'module': 'evaluation',
+            't': round(now, 3), 'id': self.id, 'module': 'evaluation', 'trigger': trigger,
             'participants': [t.id for t in self.threats],
             'options': {m.id: list(m.maneuvers) for m in members},
+            # members whose option is fixed: flying it already, or (for a follower) its tag
+            'committed': {m.id: m.maneuvers[m.fixed] for m in members if m.fixed is not None
+                          and m.maneuvers != [PRESENT_MOTION]},
             'scores': [
                 {'combination': self._named(result, members, dict(zip(result.members, row))),
-                 'touching': bool(result.overlap[c]), 'overlap_m': round(float(result.depth[c]), 3),
+                 'touching': bool(result.overlap[c]),
+                 'overlap_m': round(float(result.depth[c]), 3),
                  'cost': round(float(result.cost[c]), 6)}
                 for c, row in ((int(c), result.combinations[int(c)]) for c in result.order)],
             'solution': solution, 'tag': self.preferred, 'agreement': self.agreement,
@@ -296,7 +315,8 @@ class Agent:
     def _futures(self, other, maneuver, now, kind):
         """Return [(positions (1, K, 3), t0)] another aircraft may fly.
 
-        kind 'chosen': the maneuver the evaluation chose for it (or its tag / active one);
+        kind 'chosen': the maneuver it flies or has tagged as preferred (else the one this
+        aircraft's evaluation chose for it);
         kind 'recovery check': what it flies if nothing changes, and, while it is active, its
         recovery too (it may recover at the same moment as this aircraft).
         """
@@ -312,7 +332,11 @@ class Agent:
             if message.recovery is not None:
                 futures.append((message.recovery[None], message.stamp))
             return futures
-        name = maneuver if maneuver in message.maneuvers else (message.active or message.tag)
+        # What it says it flies beats what this aircraft's evaluation assumed for it: their
+        # participant sets may differ, and its tag is its own best choice.
+        name = message.active or message.tag
+        if name not in message.maneuvers:
+            name = maneuver
         if name in message.maneuvers:
             k = message.maneuvers.index(name)
             return [(message.positions[k:k + 1], message.stamp)]
@@ -338,12 +362,28 @@ class Agent:
             ranges[other] = (pmr, self.threshold(self.tracks[other].wing_span))
         return ranges
 
+    def _crossing(self, now):
+        """Return (ranges, whether the preferred's PMR is below the threshold or soon will be).
+
+        The check runs every activation period: it fires now if, at the rate the margin is
+        shrinking, the margin would be gone by the next check (else the late check costs up to
+        closing speed x period of separation).
+        """
+        ranges = self.predicted_minimum_ranges(self._own(self.preferred), now)
+        margin = min(pmr - limit for pmr, limit in ranges.values())
+        previous, self.last_margin = self.last_margin, (now, margin)
+        period = 1.0 / self.algorithm.activation_rate_hz
+        trend = 0.0
+        if previous is not None and 0.0 < now - previous[0] <= 1.5 * period:
+            trend = (margin - previous[1]) / (now - previous[0]) * period
+        return ranges, margin < 0.0 or margin + min(trend, 0.0) < 0.0
+
     def _own(self, maneuver):
         k = self.trajectory_maneuvers.index(maneuver)
         return self.trajectories[k:k + 1]
 
     def activate(self, now, plan):
-        """Module 5: return the AutopilotCommand to fly now, or None to keep flying.
+        """Return the AutopilotCommand to fly now, or None to keep flying (module 5).
 
         Activates the preferred maneuver when its PMR to some participant falls below the
         threshold (MASD + lag allowance), or would by the next check at the rate it is
@@ -364,18 +404,15 @@ class Agent:
                 return None
             if self._awaiting(now):
                 return None
-            ranges = self.predicted_minimum_ranges(self._own(self.preferred), now)
-            margin = min(pmr - limit for pmr, limit in ranges.values())
-            previous, self.last_margin = self.last_margin, (now, margin)
-            # The check runs every activation period: act now if, at the rate the margin is
-            # shrinking, it would be gone by the next check (else the late check costs up to
-            # closing speed x period of separation).
-            period = 1.0 / self.algorithm.activation_rate_hz
-            trend = 0.0
-            if previous is not None and 0.0 < now - previous[0] <= 1.5 * period:
-                trend = (margin - previous[1]) / (now - previous[0]) * period
-            if margin >= 0.0 and margin + min(trend, 0.0) >= 0.0:
+            ranges, crossing = self._crossing(now)
+            if not crossing:
                 return None
+            # The paper's cross-check before a maneuver is flown: evaluate afresh on what has
+            # arrived since the last (4 Hz) evaluation, and fly that preferred maneuver.
+            self.evaluate(now, trigger='activation')
+            if not self.preferred or self.preferred not in self.trajectory_maneuvers:
+                return None
+            ranges = self.predicted_minimum_ranges(self._own(self.preferred), now)
             return self._start(now, self.preferred, ranges, 'activation')
         self.conflict.update(t.id for t in self.threats)
         if self.recovery_trajectory is not None:

@@ -23,7 +23,7 @@ from . import dynamics as dyn
 from .agent import Agent, own_kinematics
 from .airframe import P_WING_SPAN
 from .algorithm_config import load_algorithm_config
-from .datalink import ChannelConfig, DatalinkChannel, InFlight, Inbox, stable_id_key, uniforms
+from .datalink import ChannelConfig, DatalinkChannel, Inbox, InFlight, stable_id_key, uniforms
 from .prediction import predict
 from .threats import ThreatManager
 from .world import World
@@ -39,6 +39,7 @@ class EngineResult:
     velocities: np.ndarray  # (T, N, 3) m/s ENU
     orientations: np.ndarray  # (T, N, 4) quaternion xyzw, body FLU -> ENU
     rates: np.ndarray  # (T, N, 3) rad/s body FLU
+    body_velocities: np.ndarray  # (T, N, 3) m/s body FLU
     events: list = field(default_factory=list)
     decisions: list = field(default_factory=list)
     datalink: dict = field(default_factory=dict)
@@ -185,7 +186,7 @@ class Engine:
     def run(self, progress=None):
         """Fly the whole scenario; return an EngineResult. `progress(t)` is called each second."""
         started = wallclock.monotonic()
-        samples = {'t': [], 'p': [], 'v': [], 'q': [], 'w': []}
+        samples = {'t': [], 'p': [], 'v': [], 'q': [], 'w': [], 'b': []}
         for tick in range(self.total_ticks + 1):
             now = self.world.time
             truth = self.world.truth()
@@ -195,6 +196,8 @@ class Engine:
                 samples['v'].append(truth.velocity)
                 samples['q'].append(truth.orientation)
                 samples['w'].append(truth.angular_velocity)
+                samples['b'].append(self.world.states[:, dyn.X_U:dyn.X_W + 1]
+                                    * np.array([1.0, -1.0, -1.0]))
             if tick == self.total_ticks:
                 break
             self._run_modules(tick, now, truth)
@@ -207,8 +210,9 @@ class Engine:
                            key=lambda d: (d['t'], d['id']))
         return EngineResult(
             list(self.ids), np.array(samples['t']), np.array(samples['p']),
-            np.array(samples['v']), np.array(samples['q']), np.array(samples['w']), events,
-            decisions, self.datalink_counts(), wallclock.monotonic() - started)
+            np.array(samples['v']), np.array(samples['q']), np.array(samples['w']),
+            np.array(samples['b']), events, decisions, self.datalink_counts(),
+            wallclock.monotonic() - started)
 
     def datalink_counts(self):
         """Return the datalink counts of summary.json: copies sent, delivered, dropped (+ why)."""
@@ -227,7 +231,3 @@ class Engine:
         counts['dropped_by_reason'] = dict(sorted(reasons.items()))
         return counts
 
-
-def active_command_modes(world):
-    """Return the ids of aircraft flying a maneuver now (for tests and progress lines)."""
-    return [i for k, i in enumerate(world.ids) if world.commands[k, dyn.C_MODE] == dyn.MODE_MANEUVER]

@@ -60,7 +60,7 @@ def recovery_request(state, params, hold_row):
 
 
 def predict(requests, horizon, points):
-    """Fly every request; return (R, points, 3) ENU positions, m, at dt = horizon/points ... horizon.
+    """Fly every request; return (R, points, 3) ENU positions, m, at dt = step ... horizon.
 
     All requests, of any number of aircraft, are integrated together.
     """

@@ -86,3 +86,38 @@ def wall_time_span(path):
     if statistics is None or statistics.message_count == 0:
         return 0.0
     return (statistics.message_end_time - statistics.message_start_time) / 1e9
+
+
+EVENTS_TOPIC = '/avoidance/events'  # std_msgs/String, one JSON event (activation, recovery...)
+DATALINK_STATS_TOPIC = '/datalink/stats'  # std_msgs/String, JSON counts; the last one counts
+DECISIONS_TOPIC = '/avoidance/decisions'  # std_msgs/String, one JSON evaluation decision
+
+
+def read_json_topic(path, topic):
+    """Return the JSON documents of a std_msgs/String topic, in log order."""
+    documents = []
+    with open(path, 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        if summary is None or topic not in {c.topic for c in summary.channels.values()}:
+            return documents
+        for _, _, _, message in reader.iter_decoded_messages(topics=[topic]):
+            documents.append(json.loads(message.data))
+    return documents
+
+
+def summarise(path):
+    """Return the summary.json document of a recording, from the recording alone."""
+    from .summary import build_summary
+    path = Path(path)
+    metadata = read_metadata(path)
+    tracks = read_truth(path, metadata.get('aircraft'))
+    events = read_json_topic(path, EVENTS_TOPIC)
+    activations = [{'t': e['t'], 'id': e['id'], 'maneuver': e['maneuver']}
+                   for e in events if e.get('kind') in ('activation', 'switch')]
+    stats = read_json_topic(path, DATALINK_STATS_TOPIC)
+    return build_summary(
+        metadata.get('scenario', path.stem), metadata.get('safe_distance', 0.0), tracks.ids,
+        tracks.times, tracks.positions, duration=metadata.get('duration', tracks.times[-1]),
+        wall_time=wall_time_span(path), activations=activations,
+        datalink=stats[-1] if stats else None)

@@ -61,7 +61,7 @@ def run_metadata(scenario, options):
         'duration': scenario.duration,
         'safe_distance': scenario.safe_distance,
         'avoidance': not options.no_ca,
-        'mode': options.mode,
+        'mode': getattr(options, 'mode', 'in-process'),
         'seed': options.seed,
     }
 
@@ -120,18 +120,36 @@ def _output_dir(options, scenario):
 
 
 def _summarise(mcap_path, out):
-    from fwca_core import recording
-    from fwca_core.summary import build_summary, format_table, write_summary
-    metadata = recording.read_metadata(mcap_path)
-    tracks = recording.read_truth(mcap_path, metadata.get('aircraft'))
-    summary = build_summary(
-        metadata.get('scenario', mcap_path.stem), metadata.get('safe_distance', 0.0),
-        tracks.ids, tracks.times, tracks.positions,
-        duration=metadata.get('duration', tracks.times[-1]),
-        wall_time=recording.wall_time_span(mcap_path))
+    from fwca_core.recording import summarise
+    from fwca_core.summary import format_table, write_summary
+    summary = summarise(mcap_path)
     write_summary(summary, out / 'summary.json')
     print(format_table(summary))
     return summary
+
+
+def command_sim(options):
+    """Fly a scenario in the in-process engine; write the same files as run."""
+    from fwca_core.engine import Engine
+    from fwca_core.runfiles import write_decisions, write_recording
+    scenario = load_or_exit(resolve_scenario(options.scenario))
+    out = _output_dir(options, scenario)
+    engine = Engine(scenario, config_dir(), seed=options.seed, latency=options.latency,
+                    loss=options.loss, avoidance=not options.no_ca)
+    print(f'fwca: simulating {scenario.name} in-process ({len(scenario.aircraft)} aircraft, '
+          f'{scenario.duration} s) -> {out}', flush=True)
+    result = engine.run()
+    metadata = run_metadata(scenario, options)
+    metadata.update(engine='in-process', seed=engine.seed,
+                    latency=engine.channel.config.latency, loss=engine.channel.config.loss)
+    write_recording(result, metadata, out / 'run.mcap')
+    write_decisions(result, out / 'decisions.jsonl')
+    for event in result.events:
+        print(f"  t = {event['t']:6.2f} s  {event['id']}: {event['kind']} {event['maneuver']}")
+    _summarise(out / 'run.mcap', out)
+    print(f'fwca: {scenario.duration} s simulated in {result.wall_time:.2f} s; recording '
+          f'{out / "run.mcap"}, decisions {out / "decisions.jsonl"}')
+    return 0
 
 
 def command_report(options):
@@ -172,6 +190,20 @@ def command_test(options):
     return lint or tests
 
 
+def _scenario_options(parser):
+    parser.add_argument('scenario', nargs='?', default=DEFAULT_SCENARIO,
+                        help=f'scenario file or name in scenarios/ (default {DEFAULT_SCENARIO})')
+    parser.add_argument('--out', metavar='DIR',
+                        help='output folder (default runs/<name>-<time>/)')
+    parser.add_argument('--seed', type=int, default=None,
+                        help="seed of every random draw (default: the scenario's)")
+    parser.add_argument('--latency', type=float, default=None, metavar='S',
+                        help="mean one-way datalink delay, s (default: the scenario's)")
+    parser.add_argument('--loss', type=float, default=None, metavar='P',
+                        help='probability that one receiver misses one message')
+    parser.add_argument('--no-ca', action='store_true', help='fly with avoidance off (baseline)')
+
+
 def build_parser():
     """Return the argument parser of every subcommand."""
     parser = argparse.ArgumentParser(
@@ -183,17 +215,20 @@ def build_parser():
         'run', help='fly a scenario through the ROS 2 node graph, record it, summarise it',
         description='Start the world and recorder processes, fly SCENARIO, write DIR/run.mcap '
         'and DIR/summary.json, print the pairwise minimum-distance table.')
-    run.add_argument('scenario', nargs='?', default=DEFAULT_SCENARIO,
-                     help=f'scenario file or name in scenarios/ (default {DEFAULT_SCENARIO})')
-    run.add_argument('--out', metavar='DIR', help='output folder (default runs/<name>-<time>/)')
+    _scenario_options(run)
     run.add_argument('--mode', choices=['fast', 'realtime'], default='fast',
                      help=f'fast: {FAST_REAL_TIME_FACTOR:g} x real time (default); '
                      'realtime: wall-clock pace')
-    run.add_argument('--seed', type=int, default=None, help='seed of every random draw')
-    run.add_argument('--no-ca', action='store_true', help='fly with avoidance off (baseline)')
     run.add_argument('--domain-id', type=int, default=None,
                      help="ROS_DOMAIN_ID for the run (default: the environment's)")
     run.set_defaults(handler=command_run)
+
+    sim = commands.add_parser(
+        'sim', help='fly a scenario in the in-process engine (deterministic, fast)',
+        description='World, agents and datalink channel in one process, on the same simulated '
+        'timeline as the graph; writes run.mcap, summary.json and decisions.jsonl.')
+    _scenario_options(sim)
+    sim.set_defaults(handler=command_sim)
 
     report = commands.add_parser('report', help='recompute summary.json from a recording',
                                  description='Recompute summary.json from RUN.mcap alone.')

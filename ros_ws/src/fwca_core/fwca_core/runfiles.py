@@ -1,0 +1,82 @@
+"""Writing the in-process engine's run: run.mcap (as the graph's recorder writes it) and logs.
+
+The recording holds the contract's `/<id>/truth` topics (nav_msgs/Odometry, `map` frame,
+simulated-time stamps), the avoidance events and decisions and the datalink counts as JSON
+strings, and the run metadata, so `tools/fwca report` reads both engines' files the same way.
+There is no wall clock in the engine: log times are simulated times.
+"""
+
+import json
+
+from mcap.writer import CompressionType, Writer
+
+from .cdr import encode_odometry, encode_string
+from .recording import DATALINK_STATS_TOPIC, DECISIONS_TOPIC, EVENTS_TOPIC, RUN_METADATA
+from .schemas import schema_text, type_hash
+
+ODOMETRY = 'nav_msgs/msg/Odometry'
+STRING = 'std_msgs/msg/String'
+
+
+def _nanoseconds(seconds):
+    return round(seconds * 1e9)
+
+
+def write_recording(result, metadata, path):
+    """Write an EngineResult to an MCAP file (profile ros2, ros2msg schemas, CDR messages)."""
+    with open(path, 'wb') as stream:
+        writer = Writer(stream, compression=CompressionType.ZSTD)
+        writer.start(profile='ros2', library='fwca in-process engine')
+        writer.add_metadata(RUN_METADATA, {k: json.dumps(v) for k, v in metadata.items()})
+        schemas = {name: writer.register_schema(name=name, encoding='ros2msg',
+                                                data=schema_text(name).encode())
+                   for name in (ODOMETRY, STRING)}
+
+        def channel(topic, type_name):
+            return writer.register_channel(
+                topic=topic, message_encoding='cdr', schema_id=schemas[type_name],
+                metadata={'topic_type_hash': type_hash(type_name)})
+
+        truth_channels = [channel(f'/{i}/truth', ODOMETRY) for i in result.ids]
+        events_channel = channel(EVENTS_TOPIC, STRING)
+        decisions_channel = channel(DECISIONS_TOPIC, STRING)
+        stats_channel = channel(DATALINK_STATS_TOPIC, STRING)
+        sequence = 0
+        # Interleave by time so that the file reads in log order like a live recording.
+        timed = []
+        for k, t in enumerate(result.times):
+            for n, aircraft_id in enumerate(result.ids):
+                timed.append((t, 0, n, ('truth', k, n, aircraft_id)))
+        for e in result.events:
+            timed.append((e['t'], 1, 0, ('event', e)))
+        for d in result.decisions:
+            timed.append((d['t'], 2, 0, ('decision', d)))
+        timed.sort(key=lambda item: item[:3])
+        for t, _, _, item in timed:
+            stamp = _nanoseconds(t)
+            if item[0] == 'truth':
+                _, k, n, aircraft_id = item
+                data = encode_odometry(
+                    t, 'map', f'{aircraft_id}/base_link', result.positions[k, n],
+                    result.orientations[k, n], result.body_velocities[k, n], result.rates[k, n])
+                channel_id = truth_channels[n]
+            else:
+                data = encode_string(json.dumps(item[1], sort_keys=True))
+                channel_id = events_channel if item[0] == 'event' else decisions_channel
+            writer.add_message(channel_id=channel_id, log_time=stamp, publish_time=stamp,
+                               data=data, sequence=sequence)
+            sequence += 1
+        end = _nanoseconds(result.times[-1]) if len(result.times) else 0
+        writer.add_message(channel_id=stats_channel, log_time=end, publish_time=end,
+                           data=encode_string(json.dumps(result.datalink, sort_keys=True)),
+                           sequence=sequence)
+        writer.finish()
+
+
+def write_decisions(result, path):
+    """Write every decision and event as JSON lines (decisions.jsonl), in time order."""
+    rows = [dict(d, kind='evaluation') for d in result.decisions] + list(result.events)
+    rows.sort(key=lambda r: (r['t'], r['id'], r['kind'] != 'evaluation'))
+    with open(path, 'w') as stream:
+        for row in rows:
+            stream.write(json.dumps(row, sort_keys=True) + '\n')
