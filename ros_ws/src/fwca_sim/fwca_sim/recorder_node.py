@@ -20,7 +20,6 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from fwca_core.recording import RUN_METADATA
-
 from fwca_core.schemas import schema_text, type_hash
 
 RECORDING_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
