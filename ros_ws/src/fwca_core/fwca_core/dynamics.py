@@ -97,19 +97,22 @@ OUTPUT_SIZE = 15
 # --- autopilot gains (tuned on the paper's UAV; see docs/physics.md) ---
 K_ALPHA = 1.5            # rad elevator per rad of alpha error
 K_PITCH_RATE = 0.5       # rad elevator per rad/s of pitch-rate error
-K_LOAD_INTEGRAL = 2.0    # 1/s: load-factor integrator gain in maneuvers
+K_LOAD_INTEGRAL = 0.3    # 1/s: load-factor integrator gain in maneuvers
+LOAD_LEAD_TIME = 0.3     # s: the integrator acts on the load factor predicted this far ahead
 K_GAMMA = 1.2            # 1/s: flight-path loop bandwidth in hold mode
-K_GAMMA_INTEGRAL = 0.3   # g/(rad s): flight-path integrator in hold mode
+K_GAMMA_INTEGRAL = 1.0   # g/(rad s): flight-path integrator in hold mode
 K_ALTITUDE = 0.012       # rad of flight-path command per m of altitude error
 MAX_HOLD_CLIMB = 0.25    # rad: steepest climb/descent the altitude hold asks for
 K_HEADING = 4.0          # rad bank per rad heading error: ~2 s heading time constant at 80 m/s
-K_BANK = 2.5             # 1/s: roll-rate command per rad of bank error
+K_BANK = 3.5             # 1/s: roll-rate command per rad of bank error
+ROLL_AUTHORITY = 0.7     # share of aileron (or, at high alpha, rudder) authority a roll uses
 MAX_ROLL_RATE = 2.0      # rad/s: the roll-rate command's limit
-K_ROLL_RATE = 0.4        # rad aileron per rad/s of roll-rate error
-K_SIDESLIP = 1.5         # rad rudder per rad of sideslip
-K_YAW_RATE = 0.6         # rad rudder per rad/s of yaw-rate error
+K_ROLL_RATE = 1.2        # rad aileron per rad/s of roll-rate error
+K_SIDESLIP = 3.0         # rad rudder per rad of sideslip
+K_YAW_RATE = 3.0         # rad rudder per rad/s of yaw-rate error
 K_SPEED = 0.08           # throttle per m/s of speed error
 K_SPEED_INTEGRAL = 0.02  # throttle per m of speed error
+HOLD_STALL_MARGIN = 0.8  # hold: the bank limit leaves 20 % of CLmax in reserve
 HOLD_LOAD_LIMITS = (-1.0, 3.0)  # g: what the hold mode may ask for
 MIN_AIRSPEED = 1.0       # m/s: keeps the aerodynamic angles defined in a tail slide
 
@@ -178,36 +181,78 @@ def closed_loop_derivative(x, u, prm, dx, y):
 
     # ---------------- autopilot: commands -> surfaces ----------------
     mode = u[C_MODE]
-    cos_bank = math.cos(bank)
+    # Lift acts normal to the velocity, in the plane of the velocity and body z (unit vector,
+    # body axes); its bank about the velocity is the wind-axis bank mu, and its upward part is
+    # cos(mu) cos(gamma).
+    ev_x, ev_y, ev_z = bu / airspeed, bv / airspeed, bw / airspeed
+    lift_x, lift_y, lift_z = ev_z * ev_x, ev_z * ev_y, ev_z * ev_z - 1.0
+    lift_norm = math.sqrt(lift_x * lift_x + lift_y * lift_y + lift_z * lift_z)
+    if lift_norm > 1e-9:
+        lift_x, lift_y, lift_z = lift_x / lift_norm, lift_y / lift_norm, lift_z / lift_norm
+    lift_up = -(r31 * lift_x + r32 * lift_y + r33 * lift_z)
+    cos_mu = lift_up / max(math.cos(flight_path), 1e-6)
     if mode == MODE_HOLD:
         if u[C_HOLD_CLIMB] > 0.5:
             gamma_cmd = u[C_FLIGHT_PATH]
         else:
             gamma_cmd = _clip(K_ALTITUDE * (u[C_ALTITUDE] - altitude),
                               -MAX_HOLD_CLIMB, MAX_HOLD_CLIMB)
-        load_cmd = (math.cos(gamma_cmd) / max(cos_bank, 0.3)
+        load_cmd = (math.cos(gamma_cmd) / max(cos_mu, 0.3)
                     + airspeed / GRAVITY * K_GAMMA * (gamma_cmd - flight_path))
         load_cmd = _clip(load_cmd, HOLD_LOAD_LIMITS[0], HOLD_LOAD_LIMITS[1])
-        bank_cmd = _clip(K_HEADING * _wrap_pi(u[C_HEADING] - heading), -u[C_MAX_BANK],
-                         u[C_MAX_BANK])
-        roll_rate_cmd = _clip(K_BANK * _wrap_pi(bank_cmd - bank), -MAX_ROLL_RATE, MAX_ROLL_RATE)
+        # No steeper bank than the wing can hold level with a margin: cos(bank) >= 1 / n_max.
+        load_margin = HOLD_STALL_MARGIN * prm[P_CL_MAX] * qbar_s / weight
+        max_bank = min(u[C_MAX_BANK], math.acos(min(1.0, 1.0 / max(load_margin, 1.0))))
+        bank_cmd = _clip(K_HEADING * _wrap_pi(u[C_HEADING] - heading), -max_bank, max_bank)
+        roll_error = _wrap_pi(bank_cmd - bank)
     else:
         gamma_cmd = flight_path
         load_cmd = u[C_LOAD_FACTOR]
-        roll_rate_cmd = _clip(K_BANK * x[X_ROLL_TO_GO], -MAX_ROLL_RATE, MAX_ROLL_RATE)
+        roll_error = x[X_ROLL_TO_GO]
+
+    # Speed: PI autothrottle.
+    speed_error = u[C_SPEED] - airspeed
+    throttle_raw = x[X_THROTTLE_INTEGRAL] + K_SPEED * speed_error
+    throttle = _clip(throttle_raw, 0.0, 1.0)
+    thrust = throttle * prm[P_STATIC_THRUST] * (rho / 1.225) ** prm[P_THRUST_LAPSE_EXPONENT]
 
     # Pitch: invert the lift curve for the alpha that gives the load factor (+ integrator bias).
-    cl_cmd = (load_cmd + x[X_PITCH_BIAS]) * weight / qbar_s
+    cl_plain = (load_cmd + x[X_PITCH_BIAS]) * weight / qbar_s
+    if mode == MODE_HOLD:
+        # The hold's load factor is normal to the velocity (flight-path dynamics): n W = L +
+        # T sin(alpha).
+        cl_cmd = cl_plain - thrust * math.sin(alpha) / qbar_s
+    else:
+        # A maneuver's load factor is body-axis (what an accelerometer reads, Y_LOAD_FACTOR):
+        # n W = L cos(alpha) + D sin(alpha).
+        cd_plain = prm[P_CD0] + prm[P_INDUCED_DRAG_FACTOR] * cl_plain * cl_plain
+        cl_cmd = (cl_plain - cd_plain * math.sin(alpha)) / max(math.cos(alpha), 0.2)
     # The steady pitch rate of the load factor the wing can actually give (stall-limited).
-    load_reachable = _clip(load_cmd, prm[P_CL_MIN] * qbar_s / weight, prm[P_CL_MAX] * qbar_s / weight)
-    pitch_rate_ss = GRAVITY * (load_reachable - math.cos(pitch) * cos_bank) / airspeed
-    alpha_max = (prm[P_CL_MAX] - prm[P_CL0]) / cl_lift_slope
-    alpha_min = (prm[P_CL_MIN] - prm[P_CL0]) / cl_lift_slope
-    alpha_cmd_raw = (cl_cmd - prm[P_CL0] - prm[P_CL_Q] * pitch_rate_ss * rate_scale_lon) \
-        / cl_lift_slope
+    load_reachable = _clip(load_cmd, prm[P_CL_MIN] * qbar_s / weight,
+                           prm[P_CL_MAX] * qbar_s / weight)
+    pitch_rate_ss = GRAVITY * (load_reachable - lift_up) / airspeed
+    q_hat_ss = pitch_rate_ss * rate_scale_lon
+    # Trimmed lift curve: the elevator that trims alpha adds CL_de * de_trim(alpha).
+    elevator_lift_ratio = prm[P_CL_ELEVATOR] / prm[P_CM_ELEVATOR]
+    cl_trim_slope = cl_lift_slope - elevator_lift_ratio * prm[P_CM_ALPHA]
+    cl_trim_offset = prm[P_CL0] + prm[P_CL_Q] * q_hat_ss \
+        - elevator_lift_ratio * (prm[P_CM0] + prm[P_CM_Q] * q_hat_ss)
+    alpha_max = (prm[P_CL_MAX] - cl_trim_offset) / cl_trim_slope
+    alpha_min = (prm[P_CL_MIN] - cl_trim_offset) / cl_trim_slope
+    alpha_cmd_raw = (cl_cmd - cl_trim_offset) / cl_trim_slope
     alpha_cmd = _clip(alpha_cmd_raw, alpha_min, alpha_max)
-    elevator_trim = -(prm[P_CM0] + prm[P_CM_ALPHA] * alpha_cmd
-                      + prm[P_CM_Q] * pitch_rate_ss * rate_scale_lon) / prm[P_CM_ELEVATOR]
+    alpha_cmd_rate = 0.0
+    if alpha_cmd == alpha_cmd_raw:
+        # As the speed changes the alpha for the load factor moves (CL ~ 1 / V^2): pitch with it.
+        cl_now = prm[P_CL0] + cl_lift_slope * alpha
+        drag_now = qbar_s * (prm[P_CD0] + prm[P_INDUCED_DRAG_FACTOR] * cl_now * cl_now)
+        speed_rate = (thrust * math.cos(alpha) - drag_now) / mass \
+            - GRAVITY * math.sin(flight_path)
+        alpha_cmd_rate = -2.0 * cl_cmd * speed_rate / (airspeed * cl_trim_slope)
+        pitch_rate_ss += alpha_cmd_rate
+        q_hat_ss = pitch_rate_ss * rate_scale_lon
+    elevator_trim = -(prm[P_CM0] + prm[P_CM_ALPHA] * alpha_cmd + prm[P_CM_Q] * q_hat_ss) \
+        / prm[P_CM_ELEVATOR]
     elevator = elevator_trim + K_ALPHA * (alpha - alpha_cmd) + K_PITCH_RATE * (q - pitch_rate_ss)
     elevator = _clip(elevator, -prm[P_ELEVATOR_LIMIT], prm[P_ELEVATOR_LIMIT])
 
@@ -215,24 +260,35 @@ def closed_loop_derivative(x, u, prm, dx, y):
     # Rolling about the velocity vector at high alpha needs body yaw rate r = p tan(alpha), else
     # alpha turns into sideslip; the turn itself adds g sin(bank) cos(pitch) / V.
     cos_alpha, sin_alpha = math.cos(alpha), math.sin(alpha)
+    stability_roll_rate = p * cos_alpha + r * sin_alpha
+    roll_accel = ROLL_AUTHORITY * qbar_s * span * min(
+        prm[P_CL_AILERON] * prm[P_AILERON_LIMIT] / prm[P_IXX],
+        -prm[P_CN_RUDDER] * prm[P_RUDDER_LIMIT] / (prm[P_IZZ] * max(abs(sin_alpha), 1e-3)))
+    roll_rate_cmd = math.copysign(min(MAX_ROLL_RATE, K_BANK * abs(roll_error),
+                                      math.sqrt(2.0 * roll_accel * abs(roll_error))), roll_error)
     body_roll_rate_cmd = roll_rate_cmd * cos_alpha
     yaw_rate_cmd = roll_rate_cmd * sin_alpha \
         + GRAVITY * math.sin(bank) * math.cos(pitch) / airspeed * cos_alpha
-    aileron_ff = -(prm[P_CL_P] * body_roll_rate_cmd + prm[P_CL_R] * yaw_rate_cmd) \
-        * rate_scale_lat / prm[P_CL_AILERON]
-    stability_roll_rate = p * cos_alpha + r * sin_alpha
+    # Coordination (zero side force, the 'ball centred'): the yaw moment the rates need,
+    # -(Cn_r r + Cn_p p) b / 2V, comes from the rudder and a small sideslip whose side force
+    # cancels the rudder's: CY_beta beta + CY_rudder rudder = 0. Cn_rudder < 0, so positive
+    # rudder yaws the nose left.
+    yaw_needed = -(prm[P_CN_R] * yaw_rate_cmd + prm[P_CN_P] * body_roll_rate_cmd) \
+        * rate_scale_lat
+    if abs(prm[P_CY_BETA]) > 1e-9:
+        side_ratio = prm[P_CY_RUDDER] / prm[P_CY_BETA]
+    else:
+        side_ratio = 0.0
+    rudder_ff = yaw_needed / (prm[P_CN_RUDDER] - prm[P_CN_BETA] * side_ratio)
+    beta_ff = -side_ratio * rudder_ff
+    aileron_ff = -((prm[P_CL_P] * body_roll_rate_cmd + prm[P_CL_R] * yaw_rate_cmd)
+                   * rate_scale_lat + prm[P_CL_BETA] * beta_ff
+                   + prm[P_CL_RUDDER] * rudder_ff) / prm[P_CL_AILERON]
     aileron = aileron_ff + K_ROLL_RATE * (roll_rate_cmd - stability_roll_rate)
     aileron = _clip(aileron, -prm[P_AILERON_LIMIT], prm[P_AILERON_LIMIT])
-    # Yaw: fly the coordinated yaw rate and null the sideslip; Cn_rudder < 0, so positive rudder
-    # yaws the nose left.
-    rudder_ff = -(prm[P_CN_R] * yaw_rate_cmd + prm[P_CN_P] * body_roll_rate_cmd) \
-        * rate_scale_lat / prm[P_CN_RUDDER]
-    rudder = rudder_ff - K_SIDESLIP * beta - K_YAW_RATE * (yaw_rate_cmd - r)
+    # Yaw: fly the coordinated yaw rate and sideslip.
+    rudder = rudder_ff - K_SIDESLIP * (beta - beta_ff) - K_YAW_RATE * (yaw_rate_cmd - r)
     rudder = _clip(rudder, -prm[P_RUDDER_LIMIT], prm[P_RUDDER_LIMIT])
-    # Speed: PI autothrottle.
-    speed_error = u[C_SPEED] - airspeed
-    throttle_raw = x[X_THROTTLE_INTEGRAL] + K_SPEED * speed_error
-    throttle = _clip(throttle_raw, 0.0, 1.0)
 
     # ---------------- aerodynamics and propulsion ----------------
     cl = prm[P_CL0] + cl_lift_slope * alpha + prm[P_CL_Q] * q * rate_scale_lon \
@@ -252,12 +308,6 @@ def closed_loop_derivative(x, u, prm, dx, y):
     drag = qbar_s * cd
     side = qbar_s * cy
     # Drag along -velocity; lift normal to velocity in the plane of velocity and body z.
-    ev_x, ev_y, ev_z = bu / airspeed, bv / airspeed, bw / airspeed
-    lift_x, lift_y, lift_z = ev_z * ev_x, ev_z * ev_y, ev_z * ev_z - 1.0
-    lift_norm = math.sqrt(lift_x * lift_x + lift_y * lift_y + lift_z * lift_z)
-    if lift_norm > 1e-9:
-        lift_x, lift_y, lift_z = lift_x / lift_norm, lift_y / lift_norm, lift_z / lift_norm
-    thrust = throttle * prm[P_STATIC_THRUST] * (rho / 1.225) ** prm[P_THRUST_LAPSE_EXPONENT]
     aero_x = -drag * ev_x + lift * lift_x
     aero_y = -drag * ev_y + lift * lift_y + side
     aero_z = -drag * ev_z + lift * lift_z
@@ -300,7 +350,13 @@ def closed_loop_derivative(x, u, prm, dx, y):
     if mode == MODE_HOLD:
         bias_rate = K_GAMMA_INTEGRAL * (gamma_cmd - flight_path)
     else:
-        bias_rate = K_LOAD_INTEGRAL * (load_cmd - load_factor)
+        # Integrate the error of the load factor predicted LOAD_LEAD_TIME ahead from alpha's
+        # rate (alpha_dot = q - flight-path rate): during the short-period transient the error
+        # is lag, not model error, and integrating it would overshoot.
+        normal_load = (lift + thrust * sin_alpha) / weight  # normal to the velocity
+        alpha_rate = q - GRAVITY * (normal_load - lift_up) / airspeed - alpha_cmd_rate
+        load_ahead = load_factor + LOAD_LEAD_TIME * qbar_s * cl_lift_slope / weight * alpha_rate
+        bias_rate = K_LOAD_INTEGRAL * (load_cmd - load_ahead)
     if stalled and bias_rate * (alpha_cmd_raw - alpha_cmd) > 0.0:
         bias_rate = 0.0  # anti-windup: the wing cannot give more
     dx[X_PITCH_BIAS] = bias_rate

@@ -71,17 +71,22 @@ def truth_enu(states):
     return position, enu_from_ned(velocity_ned), orientation, rates_flu
 
 
-def command_row(command, state, params):
+def command_row(command, state, params, speed=None):
     """Return the dynamics command row for an AutopilotCommand, and the state it resets.
 
     A maneuver starts rolling from the bank of the moment (X_ROLL_TO_GO) and, for 'maintain',
     takes the load factor of the moment; a mode change restarts the pitch integrator.
+
+    :param speed: the airspeed to hold (m/s, C_SPEED); None leaves C_SPEED NaN for the caller
+        to fill with the aircraft's cruise speed. Given, 'maintain' matches the present load
+        factor exactly (to 1e-6 g); otherwise to about 0.01 g, since the throttle enters the
+        pitch loop's speed feedforward.
     """
     row = np.zeros(dyn.COMMAND_SIZE)
     new_state = state.copy()
-    out = dyn.outputs(state[None, :], np.zeros((1, dyn.COMMAND_SIZE)), params[None, :])[0]
-    row[dyn.C_SPEED] = np.nan  # filled by the caller from the aircraft's cruise speed
+    row[dyn.C_SPEED] = np.nan if speed is None else speed
     row[dyn.C_MAX_BANK] = command.max_bank
+    new_state[dyn.X_PITCH_BIAS] = 0.0
     if command.mode == 'hold':
         row[dyn.C_MODE] = dyn.MODE_HOLD
         row[dyn.C_HEADING] = command.heading
@@ -91,13 +96,46 @@ def command_row(command, state, params):
         new_state[dyn.X_ROLL_TO_GO] = 0.0
     elif command.mode == 'maneuver':
         row[dyn.C_MODE] = dyn.MODE_MANEUVER
-        load = out[dyn.Y_LOAD_FACTOR] if command.load_factor is None else command.load_factor
-        row[dyn.C_LOAD_FACTOR] = load
         new_state[dyn.X_ROLL_TO_GO] = command.bank_increment
+        if command.load_factor is None:
+            row[dyn.C_LOAD_FACTOR] = present_load_factor(new_state, params, speed)
+        else:
+            row[dyn.C_LOAD_FACTOR] = command.load_factor
     else:
         raise ValueError(f'unknown autopilot mode {command.mode!r}')
-    new_state[dyn.X_PITCH_BIAS] = 0.0
     return row, new_state
+
+
+def present_load_factor(state, params, speed=None, iterations=6):
+    """Return the load factor (g) that a maneuver holding the present one ('maintain') asks for.
+
+    The load factor of a state depends on its elevator (CL_de), and the elevator on the command,
+    so the present load factor is not defined without a command. This returns the fixed point
+    n = load factor(state, maneuver row asking for n), found by the secant method (the map is
+    nearly affine, slope about -0.2 for the paper's UAV): at the switch the commanded and the
+    actual load factor agree to 1e-9 g.
+
+    :param speed: the row's C_SPEED, m/s; None takes the present airspeed
+    """
+    row = np.zeros((1, dyn.COMMAND_SIZE))
+    row[0, dyn.C_MODE] = dyn.MODE_MANEUVER
+    if speed is None:
+        speed = np.linalg.norm(state[dyn.X_U:dyn.X_W + 1])
+    row[0, dyn.C_SPEED] = speed
+    states, prm = state[None, :], params[None, :]
+
+    def excess(load):
+        row[0, dyn.C_LOAD_FACTOR] = load
+        return dyn.outputs(states, row, prm)[0, dyn.Y_LOAD_FACTOR] - load
+
+    low, high = 1.0, 1.0 + excess(1.0)
+    f_low, f_high = excess(low), excess(high)
+    for _ in range(iterations):
+        if f_high == f_low:
+            break
+        low, high = high, high - f_high * (high - low) / (f_high - f_low)
+        f_low, f_high = f_high, excess(high)
+    return float(high)
 
 
 def trim(params, position_enu, heading, horizontal_speed, climb_rate=0.0, bank=0.0):

@@ -47,8 +47,7 @@ def maneuver_request(state, params, command_now, style, cruise_speed):
         return PredictionRequest(state.copy(), params, command_now.copy())
     command = AutopilotCommand(mode='maneuver', bank_increment=style.bank_increment_rad,
                                load_factor=style.load_factor, maneuver=style.id)
-    row, start = command_row(command, state, params)
-    row[dyn.C_SPEED] = cruise_speed
+    row, start = command_row(command, state, params, speed=cruise_speed)
     return PredictionRequest(start, params, row)
 
 

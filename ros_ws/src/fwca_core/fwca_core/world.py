@@ -75,8 +75,8 @@ class World:
     def apply_command(self, aircraft_id, command):
         """Make one aircraft fly an AutopilotCommand from now on."""
         i = self.index[aircraft_id]
-        row, self.states[i] = command_row(command, self.states[i], self.params[i])
-        row[dyn.C_SPEED] = self.cruise_speed[i]
+        row, self.states[i] = command_row(command, self.states[i], self.params[i],
+                                          speed=self.cruise_speed[i])
         if command.mode == 'hold' and not command.hold_climb and command.altitude == 0.0:
             # A hold without an altitude keeps the scenario's climb angle or altitude.
             row[dyn.C_ALTITUDE] = self.initial_commands[i, dyn.C_ALTITUDE]
