@@ -9,6 +9,10 @@ find_package(geometry_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AircraftState.msg"
   "msg/AircraftCommand.msg"
+  "msg/DatalinkMessage.msg"
+  "msg/Tick.msg"
+  "msg/TickDone.msg"
+  "msg/MissedDeadline.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -35,7 +35,8 @@ STREAM_DELAY_ANGLE = 2
 
 TIME_TOLERANCE = 1e-9  # s: float rounding of stamp + delay must not cost a whole step
 
-DROP_REASONS = ('unknown_sender', 'stale', 'future', 'duplicate', 'out_of_order', 'malformed')
+DROP_REASONS = ('unknown_sender', 'stale', 'future', 'duplicate', 'out_of_order', 'malformed',
+                'oversized')
 
 
 @functools.lru_cache(maxsize=4096)

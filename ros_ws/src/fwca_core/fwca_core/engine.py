@@ -15,16 +15,19 @@ random state; the channel's draws depend only on (seed, sender, receiver, sequen
 """
 
 from dataclasses import dataclass, field
+from pathlib import Path
 import time as wallclock
 
 import numpy as np
 
 from . import dynamics as dyn
-from .agent import Agent, own_kinematics
+from .agent import Agent
 from .airframe import P_WING_SPAN
 from .algorithm_config import load_algorithm_config
-from .datalink import ChannelConfig, DatalinkChannel, Inbox, InFlight, stable_id_key, uniforms
-from .prediction import predict
+from .datalink import ChannelConfig, DatalinkChannel
+from .modules import run_modules, Snapshot
+from .receiver import Receiver, total_counts
+from .schedule import Schedule, surveillance_positions
 from .threats import ThreatManager
 from .world import World
 
@@ -44,17 +47,13 @@ class EngineResult:
     decisions: list = field(default_factory=list)
     datalink: dict = field(default_factory=dict)
     wall_time: float = 0.0
+    datalink_by_receiver: dict = field(default_factory=dict)
 
     @property
     def activations(self):
         """Return the contract's activation list: t, id, maneuver (activations and switches)."""
         return [{'t': e['t'], 'id': e['id'], 'maneuver': e['maneuver']}
                 for e in self.events if e['kind'] in ('activation', 'switch')]
-
-
-def ticks_per(rate_hz, step_s):
-    """Return how many world steps make one period of a module running at `rate_hz`."""
-    return max(1, round(1.0 / (rate_hz * step_s)))
 
 
 class Engine:
@@ -68,7 +67,6 @@ class Engine:
 
     def __init__(self, scenario, config_dir, algorithm=None, seed=None, latency=None,
                  loss=None, avoidance=True):
-        from pathlib import Path
         self.scenario = scenario
         self.algorithm = algorithm or load_algorithm_config(Path(config_dir) / 'algorithm.yaml')
         step = self.algorithm.integration_step_s
@@ -84,10 +82,10 @@ class Engine:
             loss=link.loss if loss is None else loss, seed=self.seed,
             max_age=self.algorithm.message_max_age_s)
         self.channel = DatalinkChannel(channel_config)
-        self.in_flight = InFlight(self.channel)
-        cooperative_ids = {i for i, c in zip(self.ids, self.cooperative) if c}
+        self.schedule = Schedule(self.algorithm)
+        cooperative_ids = [i for i, c in zip(self.ids, self.cooperative) if c]
         self.agents = {}
-        self.inboxes = {}
+        self.receivers = {}
         if avoidance:
             for i, aircraft_id in enumerate(self.ids):
                 if self.cooperative[i]:
@@ -95,92 +93,45 @@ class Engine:
                         aircraft_id, self.world.params[i], self.algorithm, self.dsd,
                         self.world.cruise_speed[i], self.spans[i],
                         self.algorithm.message_max_age_s)
-                    self.inboxes[aircraft_id] = Inbox(aircraft_id, cooperative_ids,
-                                                      channel_config)
+                    self.receivers[aircraft_id] = Receiver(
+                        aircraft_id, self.channel, cooperative_ids, self.schedule,
+                        self.algorithm.datalink_range_m)
         self.agent_index = [self.world.index[a] for a in self.agents]
         self.threat_manager = ThreatManager(self.algorithm.max_participants,
                                             self.algorithm.neighbourhood_radius_m)
-        self.periods = {
-            'threat_management': ticks_per(self.algorithm.threat_rate_hz, step),
-            'generation': ticks_per(self.algorithm.generation_rate_hz, step),
-            'prediction': ticks_per(self.algorithm.prediction_rate_hz, step),
-            'evaluation': ticks_per(self.algorithm.evaluation_rate_hz, step),
-            'activation': ticks_per(self.algorithm.activation_rate_hz, step),
-        }
-        self.sample_period = ticks_per(self.algorithm.truth_rate_hz, step)
         self.total_ticks = round(scenario.duration / step)
 
-    # ---- surveillance -----------------------------------------------------------------------
-    def _surveillance(self, tick, positions):
-        noise = self.algorithm.surveillance_noise_m
-        if noise <= 0.0:
-            return positions
-        # Counter-based draws (one per aircraft, tick and axis): the same in any transport.
-        keys = np.array([stable_id_key(i) for i in self.ids], dtype=np.uint64)
-        normals = []
-        for axis in range(3):
-            u1 = uniforms(self.seed, keys, axis, tick, stream=3)
-            u2 = uniforms(self.seed, keys, axis, tick, stream=4)
-            normals.append(np.sqrt(-2.0 * np.log1p(-u1)) * np.cos(2.0 * np.pi * u2))
-        return positions + noise * np.stack(normals, axis=1)
+    def snapshot(self, tick, truth):
+        """Return the Snapshot of the world at a tick (what the agents may know)."""
+        seen = surveillance_positions(truth.position, self.ids, self.seed, tick,
+                                      self.algorithm.surveillance_noise_m)
+        return Snapshot(tick, self.schedule.time(tick), self.ids, seen, truth.velocity,
+                        self.cooperative, self.spans, self.world.states, self.world.commands,
+                        self.world.plans, truth.position, truth.velocity)
 
     # ---- one tick ---------------------------------------------------------------------------
-    def _due(self, module, tick):
-        return tick % self.periods[module] == 0
-
-    def _run_modules(self, tick, now, truth):
+    def _run_modules(self, tick, truth):
         if not self.agents:
             return
-        for receiver, message in self.in_flight.due(now):
-            if self.inboxes[receiver].offer(message, now):
-                self.agents[receiver].receive(message)
-        agents = list(self.agents.values())
-        if self._due('threat_management', tick):
-            seen = self._surveillance(tick, truth.position)
-            for agent in agents:
-                agent.update_tracks(now, self.ids, seen, truth.velocity, self.cooperative,
-                                    self.spans)
-            found = self.threat_manager.participants(self.agent_index, self.ids, seen,
-                                                     truth.velocity)
-            for agent, threats in zip(agents, found):
-                agent.set_threats(threats, now)
-        if self._due('generation', tick):
-            for agent, i in zip(agents, self.agent_index):
-                position, velocity, bank, altitude = own_kinematics(self.world.states[i])
-                agent.generate(now, position, velocity, bank, altitude)
-        if self._due('prediction', tick):
-            self._predict_and_share(agents, now, truth)
-        if self._due('evaluation', tick):
-            for agent in agents:
-                agent.evaluate(now)
-        if self._due('activation', tick):
-            for agent in agents:
-                command = agent.activate(now, self.world.plan(agent.id))
-                if command is not None:
-                    self.world.apply_command(agent.id, command)
-
-    def _predict_and_share(self, agents, now, truth):
-        requests, counts = [], []
-        for agent, i in zip(agents, self.agent_index):
-            mine = agent.prediction_requests(self.world.states[i], self.world.commands[i],
-                                             self.world.plans[i]) if agent.candidates else []
-            requests += mine
-            counts.append(len(mine))
-        positions = predict(requests, self.algorithm.prediction_horizon_s,
-                            self.algorithm.prediction_points)
-        start = 0
-        for agent, i, count in zip(agents, self.agent_index, counts):
-            if count:
-                agent.set_predictions(now, positions[start:start + count])
-            start += count
-            message = agent.outgoing(truth.position[i], truth.velocity[i]) if count else None
-            if message is None:
-                continue
-            distance = np.linalg.norm(truth.position[self.agent_index] - truth.position[i],
-                                      axis=1)
-            receivers = [other.id for other, d in zip(agents, distance)
-                         if other is not agent and d <= self.algorithm.datalink_range_m]
-            self.in_flight.send(message, agent.id, message.sequence, now, receivers)
+        for aircraft_id, receiver in self.receivers.items():
+            for message in receiver.deliver(tick):
+                self.agents[aircraft_id].receive(message)
+        due = self.schedule.due(tick)
+        if not due:
+            return
+        snapshot = self.snapshot(tick, truth)
+        commands, outgoing = run_modules(
+            list(self.agents.values()), self.agent_index, due, snapshot, self.threat_manager,
+            self.algorithm, self.world.plan)
+        for aircraft_id, command in commands:
+            self.world.apply_command(aircraft_id, command)
+        for agent, message in outgoing:
+            sender_position = truth.position[self.world.index[agent.id]]
+            for aircraft_id, receiver in self.receivers.items():
+                if aircraft_id != agent.id:
+                    receiver.hear(message, agent.id, message.sequence, message.stamp,
+                                  sender_position, truth.position[self.world.index[aircraft_id]],
+                                  snapshot.time)
 
     # ---- the run ----------------------------------------------------------------------------
     def run(self, progress=None):
@@ -190,7 +141,7 @@ class Engine:
         for tick in range(self.total_ticks + 1):
             now = self.world.time
             truth = self.world.truth()
-            if tick % self.sample_period == 0:
+            if tick % self.schedule.sample_period == 0:
                 samples['t'].append(now)
                 samples['p'].append(truth.position)
                 samples['v'].append(truth.velocity)
@@ -200,7 +151,7 @@ class Engine:
                                     * np.array([1.0, -1.0, -1.0]))
             if tick == self.total_ticks:
                 break
-            self._run_modules(tick, now, truth)
+            self._run_modules(tick, truth)
             self.world.advance(1)
             if progress is not None and tick % round(1.0 / self.world.step_size) == 0:
                 progress(now)
@@ -212,22 +163,12 @@ class Engine:
             list(self.ids), np.array(samples['t']), np.array(samples['p']),
             np.array(samples['v']), np.array(samples['q']), np.array(samples['w']),
             np.array(samples['b']), events, decisions, self.datalink_counts(),
-            wallclock.monotonic() - started)
+            wallclock.monotonic() - started, self.datalink_counts_by_receiver())
 
     def datalink_counts(self):
-        """Return the datalink counts of summary.json: copies sent, delivered, dropped (+ why)."""
-        flight = self.in_flight.counts()
-        counts = {'sent': int(flight.get('scheduled', 0) + flight.get('lost', 0)),
-                  'delivered': 0, 'dropped': int(flight.get('lost', 0))}
-        reasons = {'lost': int(flight.get('lost', 0))}
-        for inbox in self.inboxes.values():
-            snapshot = inbox.counts()
-            counts['delivered'] += int(snapshot.get('accepted', 0))
-            for key, value in snapshot.items():
-                if key.startswith('dropped_'):
-                    reason = key[len('dropped_'):]
-                    reasons[reason] = reasons.get(reason, 0) + int(value)
-                    counts['dropped'] += int(value)
-        counts['dropped_by_reason'] = dict(sorted(reasons.items()))
-        return counts
+        """Return summary.json's datalink counts, added up over the receivers."""
+        return total_counts(r.counts() for r in self.receivers.values())
 
+    def datalink_counts_by_receiver(self):
+        """Return each receiving agent's datalink counts."""
+        return {aircraft_id: r.counts() for aircraft_id, r in self.receivers.items()}

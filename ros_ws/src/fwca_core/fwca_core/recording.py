@@ -89,20 +89,31 @@ def wall_time_span(path):
 
 
 EVENTS_TOPIC = '/avoidance/events'  # std_msgs/String, one JSON event (activation, recovery...)
-DATALINK_STATS_TOPIC = '/datalink/stats'  # std_msgs/String, JSON counts; the last one counts
+DATALINK_STATS_SUFFIX = '/datalink/stats'  # /<id>/datalink/stats: std_msgs/String, JSON counts
+# of one receiving agent; the last message of each counts
 DECISIONS_TOPIC = '/avoidance/decisions'  # std_msgs/String, one JSON evaluation decision
 
 
 def read_json_topic(path, topic):
     """Return the JSON documents of a std_msgs/String topic, in log order."""
+    return [document for _, document in read_json_topics(path, lambda name: name == topic)]
+
+
+def read_json_topics(path, wanted):
+    """Return [(topic, JSON document)] of the String topics `wanted(topic)` accepts."""
     documents = []
     with open(path, 'rb') as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
-        if summary is None or topic not in {c.topic for c in summary.channels.values()}:
+        topics = [c.topic for c in summary.channels.values()] if summary else []
+        topics = sorted({t for t in topics if wanted(t)})
+        if not topics:
             return documents
-        for _, _, _, message in reader.iter_decoded_messages(topics=[topic]):
-            documents.append(json.loads(message.data))
+        for _, channel, _, message in reader.iter_decoded_messages(topics=topics):
+            try:
+                documents.append((channel.topic, json.loads(message.data)))
+            except ValueError:
+                continue  # not JSON: not ours
     return documents
 
 
@@ -112,10 +123,15 @@ def summarise(path):
     path = Path(path)
     metadata = read_metadata(path)
     tracks = read_truth(path, metadata.get('aircraft'))
+    from .receiver import total_counts
     events = read_json_topic(path, EVENTS_TOPIC)
-    activations = [{'t': e['t'], 'id': e['id'], 'maneuver': e['maneuver']}
-                   for e in events if e.get('kind') in ('activation', 'switch')]
-    stats = read_json_topic(path, DATALINK_STATS_TOPIC)
+    activations = sorted(({'t': e['t'], 'id': e['id'], 'maneuver': e['maneuver']}
+                          for e in events if e.get('kind') in ('activation', 'switch')),
+                         key=lambda a: (a['t'], a['id']))
+    last_stats = {}
+    for topic, counts in read_json_topics(path, lambda t: t.endswith(DATALINK_STATS_SUFFIX)):
+        last_stats[topic] = counts
+    stats = [total_counts(last_stats[t] for t in sorted(last_stats))] if last_stats else []
     return build_summary(
         metadata.get('scenario', path.stem), metadata.get('safe_distance', 0.0), tracks.ids,
         tracks.times, tracks.positions, duration=metadata.get('duration', tracks.times[-1]),

@@ -11,7 +11,7 @@ import json
 from mcap.writer import CompressionType, Writer
 
 from .cdr import encode_odometry, encode_string
-from .recording import DATALINK_STATS_TOPIC, DECISIONS_TOPIC, EVENTS_TOPIC, RUN_METADATA
+from .recording import DATALINK_STATS_SUFFIX, DECISIONS_TOPIC, EVENTS_TOPIC, RUN_METADATA
 from .schemas import schema_text, type_hash
 
 ODOMETRY = 'nav_msgs/msg/Odometry'
@@ -40,7 +40,8 @@ def write_recording(result, metadata, path):
         truth_channels = [channel(f'/{i}/truth', ODOMETRY) for i in result.ids]
         events_channel = channel(EVENTS_TOPIC, STRING)
         decisions_channel = channel(DECISIONS_TOPIC, STRING)
-        stats_channel = channel(DATALINK_STATS_TOPIC, STRING)
+        stats_channels = {i: channel(f'/{i}{DATALINK_STATS_SUFFIX}', STRING)
+                          for i in result.datalink_by_receiver}
         sequence = 0
         # Interleave by time so that the file reads in log order like a live recording.
         timed = []
@@ -67,9 +68,11 @@ def write_recording(result, metadata, path):
                                data=data, sequence=sequence)
             sequence += 1
         end = _nanoseconds(result.times[-1]) if len(result.times) else 0
-        writer.add_message(channel_id=stats_channel, log_time=end, publish_time=end,
-                           data=encode_string(json.dumps(result.datalink, sort_keys=True)),
-                           sequence=sequence)
+        for aircraft_id, counts in result.datalink_by_receiver.items():
+            writer.add_message(channel_id=stats_channels[aircraft_id], log_time=end,
+                               publish_time=end, data=encode_string(json.dumps(counts)),
+                               sequence=sequence)
+            sequence += 1
         writer.finish()
 
 

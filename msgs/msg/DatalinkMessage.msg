@@ -1,0 +1,29 @@
+# One agent's planned trajectories, shared on the datalink topic /datalink at 10 Hz.
+# Every receiving agent passes it through the core's channel model (latency, jitter, loss) before
+# its modules see it. Positions are map (ENU) metres; point k of a trajectory is at
+# header.stamp + (k + 1) * horizon / points. The fixed-size fields come first so that a receiver
+# can read sender, sequence, stamp and position without decoding the trajectories.
+
+# stamp: simulated time the trajectories were predicted at; frame_id: map
+std_msgs/Header header
+# sender's aircraft id
+string sender
+# sender's message counter, increasing by 1 per message from 1
+uint64 sequence
+# sender's position (m) and velocity (m/s) in map (ENU) at header.stamp
+geometry_msgs/Point position
+geometry_msgs/Vector3 velocity
+# sender's wing span, m
+float64 wing_span
+# sender's preferred maneuver (its tag); empty before its first evaluation
+string tag
+# maneuver the sender is flying; empty when none
+string active
+# ids of the three maneuvers, in the order of the trajectories below
+string[] maneuvers
+# the candidate trajectories: maneuvers x points x (x, y, z), m, row-major
+float64[] positions
+# what the sender flies if nothing changes: points x (x, y, z), m
+float64[] current
+# while the sender flies a maneuver, its way back to its plan: points x (x, y, z), m; else empty
+float64[] recovery

@@ -1,0 +1,28 @@
+# The world's announcement of one simulated instant at which agents have work (/world/tick).
+# It carries what every agent needs at that instant: the true state of every aircraft (its own,
+# and the surveillance picture of the others). In lockstep mode the world waits for every
+# agent's TickDone before it advances past this instant.
+
+# stamp: the simulated time of this instant; frame_id: map
+std_msgs/Header header
+# world step index of this instant (time = tick * step)
+uint64 tick
+# datalink messages published on /datalink by all agents before this instant; an agent starts
+# the tick once it has received that many (lockstep: every agent sees the same messages)
+uint64 datalink_published
+# aircraft ids, scenario order; the arrays below follow it
+string[] ids
+# positions (x, y, z) m and velocities (x, y, z) m/s in map (ENU), 3 per aircraft
+float64[] positions
+float64[] velocities
+# whether each aircraft has a datalink
+bool[] cooperative
+# wing spans, m
+float64[] wing_spans
+# each aircraft's dynamics state (fwca_core.dynamics X_*: NED/FRD, SI), STATE_SIZE per aircraft
+float64[] dynamics_states
+# each aircraft's autopilot command row and plan (hold) row (dynamics C_*), COMMAND_SIZE each
+float64[] commands
+float64[] plans
+# airspeed each aircraft's autothrottle holds, m/s
+float64[] cruise_speeds

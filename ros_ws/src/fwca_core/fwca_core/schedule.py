@@ -1,0 +1,65 @@
+"""The simulated timeline both transports share: which module runs at which world step.
+
+A tick is one world step. Each module runs every `ticks_per(rate)` ticks, starting at tick 0; a
+datalink copy due at time T is handed over at the first tick at or after T. Both the in-process
+engine and the ROS graph use this class, so they run the same modules at the same instants.
+"""
+
+import math
+
+import numpy as np
+
+from .datalink import stable_id_key, uniforms
+
+MODULES = ('threat_management', 'generation', 'prediction', 'evaluation', 'activation')
+TIME_TOLERANCE = 1e-9  # s: float rounding never costs a whole step
+
+
+def ticks_per(rate_hz, step_s):
+    """Return how many world steps make one period of a module running at `rate_hz`."""
+    return max(1, round(1.0 / (rate_hz * step_s)))
+
+
+class Schedule:
+    """Module periods in world steps, from an AlgorithmConfig."""
+
+    def __init__(self, algorithm):
+        self.step = algorithm.integration_step_s
+        rates = {
+            'threat_management': algorithm.threat_rate_hz,
+            'generation': algorithm.generation_rate_hz,
+            'prediction': algorithm.prediction_rate_hz,
+            'evaluation': algorithm.evaluation_rate_hz,
+            'activation': algorithm.activation_rate_hz,
+        }
+        self.periods = {name: ticks_per(rate, self.step) for name, rate in rates.items()}
+        self.sample_period = ticks_per(algorithm.truth_rate_hz, self.step)
+
+    def due(self, tick):
+        """Return the modules due at a tick, in the order they run."""
+        return [name for name in MODULES if tick % self.periods[name] == 0]
+
+    def time(self, tick):
+        """Return the simulated time of a tick, s."""
+        return tick * self.step
+
+    def delivery_tick(self, due_time):
+        """Return the first tick at or after a delivery time, s."""
+        return max(0, math.ceil((due_time - TIME_TOLERANCE) / self.step - 1e-9))
+
+
+def surveillance_positions(positions, ids, seed, tick, noise_m):
+    """Return what surveillance reports of every aircraft's position: truth, maybe noisy.
+
+    The noise is a counter-based draw per (seed, aircraft, tick, axis), the same for every
+    observer and every transport (one shared picture, like a radar track).
+    """
+    if noise_m <= 0.0:
+        return positions
+    keys = np.array([stable_id_key(i) for i in ids], dtype=np.uint64)
+    normals = []
+    for axis in range(3):
+        u1 = uniforms(seed, keys, axis, tick, stream=3)
+        u2 = uniforms(seed, keys, axis, tick, stream=4)
+        normals.append(np.sqrt(-2.0 * np.log1p(-u1)) * np.cos(2.0 * np.pi * u2))
+    return positions + noise_m * np.stack(normals, axis=1)
