@@ -21,6 +21,7 @@ setup(
     entry_points={
         'console_scripts': [
             'world = fwca_sim.world_node:main',
+            'agent = fwca_sim.agent_node:main',
             'recorder = fwca_sim.recorder_node:main',
         ],
     },

@@ -179,3 +179,11 @@ def trim(params, position_enu, heading, horizontal_speed, climb_rate=0.0, bank=0
     solution = least_squares(residual, [0.05, 0.0, 0.3], xtol=1e-14, ftol=1e-14, gtol=1e-14)
     state = build(solution.x)
     return state, command
+
+
+def hold_command_of(row):
+    """Return the AutopilotCommand 'hold' that a dynamics hold row (a plan) encodes."""
+    return AutopilotCommand(mode='hold', heading=float(row[dyn.C_HEADING]),
+                            altitude=float(row[dyn.C_ALTITUDE]),
+                            flight_path=float(row[dyn.C_FLIGHT_PATH]),
+                            hold_climb=bool(row[dyn.C_HOLD_CLIMB] > 0.5))

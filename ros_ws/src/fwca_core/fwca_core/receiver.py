@@ -68,6 +68,11 @@ class Receiver:
                                      next(self._order), message))
         return True
 
+    def in_range(self, sender_position, own_position):
+        """Return whether a sender at `sender_position` is within datalink range (m, ENU)."""
+        distance = np.linalg.norm(np.asarray(sender_position) - np.asarray(own_position))
+        return bool(distance <= self.range_m)
+
     def reject(self, reason):
         """Count a message the transport found bad (malformed, oversized) as dropped."""
         self.inbox.reject(reason)

@@ -9,8 +9,8 @@ import math
 import numpy as np
 
 from . import dynamics as dyn
-from .airframe import airframe_path, load_airframe, PARAMETER_COUNT
-from .flight import AutopilotCommand, command_row, trim, truth_enu
+from .airframe import airframe_path, load_airframe, P_WING_SPAN, PARAMETER_COUNT
+from .flight import command_row, hold_command_of, trim, truth_enu
 
 DEFAULT_STEP = 0.01  # s: integration step of the world
 
@@ -91,11 +91,12 @@ class World:
         The plan is the scenario's initial course, changed by its scripted events; avoidance
         recovers to it.
         """
-        row = self.plans[self.index[aircraft_id]]
-        return AutopilotCommand(mode='hold', heading=float(row[dyn.C_HEADING]),
-                                altitude=float(row[dyn.C_ALTITUDE]),
-                                flight_path=float(row[dyn.C_FLIGHT_PATH]),
-                                hold_climb=bool(row[dyn.C_HOLD_CLIMB] > 0.5))
+        return hold_command_of(self.plans[self.index[aircraft_id]])
+
+    @property
+    def wing_spans(self):
+        """Every aircraft's wing span, m."""
+        return self.params[:, P_WING_SPAN]
 
     def _apply_due_events(self):
         while self._events and self._events[0][0] <= self.steps_taken:

@@ -18,8 +18,8 @@ from fwca_core.airframe import ConfigError
 from fwca_core.paths import config_dir, project_root, scenarios_dir
 
 DEFAULT_SCENARIO = 'eight_aircraft'
-# Until the lockstep mode arrives (the node-graph issue), the default pace is a fixed multiple of
-# real time that the recorder keeps up with on 2 cores.
+# With no agent to wait for, the world runs at this multiple of real time, which the recorder
+# keeps up with on 2 cores.
 FAST_REAL_TIME_FACTOR = 4.0
 EXIT_BAD_INPUT = 2
 
@@ -43,12 +43,20 @@ def load_or_exit(path):
         sys.exit(EXIT_BAD_INPUT)
 
 
-def _graph_topics(scenario):
-    topics = ['/clock:rosgraph_msgs/msg/Clock', '/world/status:std_msgs/msg/String']
+def _graph_topics(scenario, agents):
+    string = 'std_msgs/msg/String'
+    topics = ['/clock:rosgraph_msgs/msg/Clock', f'/world/status:{string}',
+              '/world/tick:fwca_msgs/msg/Tick', '/lockstep/done:fwca_msgs/msg/TickDone',
+              '/datalink:fwca_msgs/msg/DatalinkMessage', f'/avoidance/events:{string}',
+              f'/avoidance/decisions:{string}']
     for spec in scenario.aircraft:
         topics += [f'/{spec.id}/truth:nav_msgs/msg/Odometry',
                    f'/{spec.id}/state:fwca_msgs/msg/AircraftState',
                    f'/{spec.id}/command:fwca_msgs/msg/AircraftCommand']
+    for aircraft_id in agents:
+        topics += [f'/{aircraft_id}/datalink/stats:{string}',
+                   f'/{aircraft_id}/datalink/deliveries:{string}',
+                   f'/{aircraft_id}/deadline_missed:fwca_msgs/msg/MissedDeadline']
     return topics
 
 
@@ -67,46 +75,92 @@ def run_metadata(scenario, options):
 
 
 def command_run(options):
-    """Fly a scenario through the ROS 2 graph: world and recorder processes (CONTRACT.md)."""
+    """Fly a scenario through the ROS 2 graph: world, one agent per aircraft, recorder."""
     from . import launcher
     scenario = load_or_exit(resolve_scenario(options.scenario))
-    if not options.no_ca:
-        print('fwca: collision avoidance agents are not part of this build yet; flying the '
-              'baseline (as with --no-ca)', file=sys.stderr)
-        options.no_ca = True
+    _check_overrides(options)
     out = _output_dir(options, scenario)
     mcap_path = out / 'run.mcap'
     env = launcher.graph_environment(options.domain_id)
-    rate = 1.0 if options.mode == 'realtime' else FAST_REAL_TIME_FACTOR
+    agents = [] if options.no_ca else [s.id for s in scenario.aircraft if s.cooperative]
+    if options.mode == 'realtime':
+        world_mode, rate = 'realtime', 1.0
+    elif agents:
+        world_mode, rate = 'lockstep', 0.0
+    else:
+        # Nobody to wait for: pace the world at a multiple of real time the recorder keeps up
+        # with (unpaced, reliable KEEP_ALL queues would only grow).
+        world_mode, rate = 'unpaced', FAST_REAL_TIME_FACTOR
     wall_start = time.monotonic()
-    print(f'fwca: flying {scenario.name} ({len(scenario.aircraft)} aircraft, '
-          f'{scenario.duration} s) -> {out}', flush=True)
-    recorder = launcher.Process('recorder', 'recorder', {
-        'output': str(mcap_path), 'topics': _graph_topics(scenario),
-        'metadata': json.dumps(run_metadata(scenario, options))}, out, env)
+    print(f'fwca: flying {scenario.name} ({len(scenario.aircraft)} aircraft, {len(agents)} '
+          f'agents, {scenario.duration} s, {world_mode}) -> {out}', flush=True)
+    metadata = run_metadata(scenario, options)
+    metadata.update(engine='ros2 graph', agents=agents, world_mode=world_mode)
+    processes = [launcher.Process('recorder', 'recorder', {
+        'output': str(mcap_path), 'topics': _graph_topics(scenario, agents),
+        'metadata': json.dumps(metadata), 'stop_when_quiet': 1.0}, out, env)]
+    for aircraft_id in agents:
+        processes.append(launcher.Process(f'agent_{aircraft_id}', 'agent', {
+            'id': aircraft_id, 'scenario_file': str(scenario.source),
+            'config_dir': str(config_dir()), 'mode': world_mode,
+            'seed': -1 if options.seed is None else options.seed,
+            'latency': -1.0 if options.latency is None else options.latency,
+            'loss': -1.0 if options.loss is None else options.loss,
+            'agent_count': len(agents)}, out, env, namespace=f'/{aircraft_id}'))
     world = launcher.Process('world', 'world', {
         'scenario_file': str(scenario.source), 'config_dir': str(config_dir()),
-        'real_time_factor': rate, 'wait_for_subscribers': 1}, out, env)
-    processes = [recorder, world]
+        'real_time_factor': rate, 'wait_for_subscribers': 1, 'mode': world_mode,
+        'agents': agents or ['']}, out, env)
+    processes.append(world)
     try:
-        died = launcher.wait_any([recorder], lambda: world.poll() is not None)
-        if died is not None or world.poll() != 0:
-            culprit = died or world
-            print(f'fwca: the {culprit.name} process exited with code {culprit.poll()}:\n'
-                  f'{culprit.log_tail()}', file=sys.stderr)
-            for process in processes:
-                process.stop()
+        died = launcher.wait_any(processes, lambda: all(p.poll() is not None
+                                                        for p in processes))
+        if died is not None and died.poll() != 0 or world.poll() != 0:
+            culprit = died if died is not None and died.poll() != 0 else world
+            print(f'fwca: the {culprit.name} process exited with code {culprit.poll()}; '
+                  f'its log ({culprit.log_path}) ends:\n{culprit.log_tail()}', file=sys.stderr)
+            _stop_all(processes)
+            _summarise_partial(mcap_path, out)
             return 1
-        recorder.stop()
+        # The world is done: the others follow it (agents on its status, recorder once quiet).
+        launcher.wait_all(processes, timeout=30.0)
+        _stop_all(processes)
     except KeyboardInterrupt:
-        for process in processes:
-            process.stop()
+        _stop_all(processes)
         print('fwca: interrupted; every process stopped', file=sys.stderr)
         return 130
     summary = _summarise(mcap_path, out)
     print(f'fwca: {summary["sim_time"]} s simulated in {time.monotonic() - wall_start:.1f} s '
           f'wall; recording {mcap_path}')
     return 0
+
+
+def _stop_all(processes):
+    for process in processes:
+        process.stop()
+
+
+def _summarise_partial(mcap_path, out):
+    """Summarise what the recording holds after a failed run, if it is readable."""
+    from fwca_core.recording import RecordingError
+    try:
+        _summarise(mcap_path, out)
+        print(f'fwca: the recording up to the failure is {mcap_path}', file=sys.stderr)
+    except RecordingError as error:
+        print(f'fwca: no usable recording: {error}', file=sys.stderr)
+
+
+def _check_overrides(options):
+    problems = []
+    if options.latency is not None and not options.latency >= 0.0:
+        problems.append(f'--latency: must be >= 0 s, got {options.latency}')
+    if options.loss is not None and not 0.0 <= options.loss <= 1.0:
+        problems.append(f'--loss: must be in [0, 1], got {options.loss}')
+    if options.seed is not None and options.seed < 0:
+        problems.append(f'--seed: must be >= 0, got {options.seed}')
+    if problems:
+        print('\n'.join(problems), file=sys.stderr)
+        sys.exit(EXIT_BAD_INPUT)
 
 
 def _output_dir(options, scenario):
@@ -216,9 +270,10 @@ def build_parser():
         description='Start the world and recorder processes, fly SCENARIO, write DIR/run.mcap '
         'and DIR/summary.json, print the pairwise minimum-distance table.')
     _scenario_options(run)
-    run.add_argument('--mode', choices=['fast', 'realtime'], default='fast',
-                     help=f'fast: {FAST_REAL_TIME_FACTOR:g} x real time (default); '
-                     'realtime: wall-clock pace')
+    run.add_argument('--mode', choices=['lockstep', 'realtime'], default='lockstep',
+                     help='lockstep (default): time advances when every process has done its '
+                     'work, so results do not depend on load; realtime: wall-clock pace, '
+                     'missed deadlines reported')
     run.add_argument('--domain-id', type=int, default=None,
                      help="ROS_DOMAIN_ID for the run (default: the environment's)")
     run.set_defaults(handler=command_run)

@@ -46,9 +46,11 @@ def ros_args(parameters):
 class Process:
     """One node process of the graph."""
 
-    def __init__(self, name, executable, parameters, log_dir, env=None):
+    def __init__(self, name, executable, parameters, log_dir, env=None, namespace=None):
         self.name = name
         command = [str(executables_dir() / executable)] + ros_args(parameters)
+        if namespace:
+            command += ['-r', f'__ns:={namespace}']
         self.log_path = Path(log_dir) / f'{name}.log'
         self._log = open(self.log_path, 'wb')
         self.popen = subprocess.Popen(command, stdout=self._log, stderr=subprocess.STDOUT,
@@ -88,11 +90,25 @@ def graph_environment(domain_id=None):
     return env
 
 
+def wait_all(processes, timeout):
+    """Wait up to `timeout` s for every process to exit by itself."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and any(p.poll() is None for p in processes):
+        time.sleep(0.05)
+
+
 def wait_any(processes, until, poll_period=0.05):
-    """Wait until `until()` is true or a process exits; return the exited process or None."""
+    """Wait until `until()` is true or a process fails; return the failed process or None.
+
+    A process that exits with code 0 is not a failure (agents and recorder finish on their own
+    once the world has finished).
+    """
     while not until():
         for process in processes:
-            if process.poll() is not None:
+            code = process.poll()
+            if code is not None and code != 0:
                 return process
+            if code == 0 and process.name == 'world':
+                return None
         time.sleep(poll_period)
     return None

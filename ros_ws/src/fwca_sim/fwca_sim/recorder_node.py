@@ -50,6 +50,11 @@ class RecorderNode(Node):
         metadata = self._declare('metadata', '{}', 'JSON object stored as the run metadata')
         self.discovery_period = self._declare('discovery_period', 0.5,
                                               'how often to look for new topics, s')
+        self.quiet_after_finish = self._declare(
+            'stop_when_quiet', 0.0, 'once the world reports the end, stop after this many s '
+            'without a message (0: only on SIGINT/SIGTERM)')
+        self.finished_at = None
+        self.last_write = time.monotonic()
         self.stream = open(output, 'wb')
         self.writer = Writer(self.stream, compression=CompressionType.ZSTD)
         self.writer.start(profile='ros2', library='fwca recorder')
@@ -105,6 +110,14 @@ class RecorderNode(Node):
         self.writer.add_message(channel_id=channel_id, log_time=now, data=bytes(data),
                                 publish_time=now, sequence=self.sequence)
         self.sequence += 1
+        self.last_write = time.monotonic()
+        if channel_id == self.channels.get('/world/status') and b'finished' in bytes(data):
+            self.finished_at = self.last_write
+
+    def done(self):
+        """Return whether the run is over: the world finished and everything has gone quiet."""
+        return (self.quiet_after_finish > 0.0 and self.finished_at is not None
+                and time.monotonic() - self.last_write > self.quiet_after_finish)
 
     def close(self):
         """Finish the MCAP file (summary and index) so it is readable."""
@@ -123,7 +136,7 @@ def main(args=None):
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
     try:
-        while not stop:
+        while not stop and not node.done():
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -2,15 +2,20 @@
 
 Publishes `/clock`, each aircraft's true state as `nav_msgs/Odometry` on `/<id>/truth` (ENU
 `map` frame) and as `fwca_msgs/AircraftState` on `/<id>/state`, and flies the commands that
-arrive on `/<id>/command`. The physics is fwca_core.world.World; this node only converts.
+arrive on `/<id>/command`. At each instant at which agents have work (fwca_core.schedule) it
+announces a `fwca_msgs/Tick` on `/world/tick` carrying every aircraft's state. In lockstep mode
+it then waits until every agent named in `agents` has answered on `/lockstep/done` and its
+commands have arrived, so the outcome does not depend on the machine's load; in realtime mode it
+keeps wall-clock pace and waits for nobody. The physics is fwca_core.world.World; this node only
+converts.
 """
 
-import math
+import dataclasses
 import sys
 import time
 
 from builtin_interfaces.msg import Time
-from fwca_msgs.msg import AircraftCommand, AircraftState
+from fwca_msgs.msg import AircraftCommand, AircraftState, Tick, TickDone
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
@@ -22,16 +27,17 @@ from std_msgs.msg import String
 
 from fwca_core import dynamics as dyn
 from fwca_core.airframe import ConfigError
-from fwca_core.flight import AutopilotCommand
+from fwca_core.algorithm_config import load_algorithm_config
 from fwca_core.paths import config_dir as default_config_dir
 from fwca_core.scenario import load_scenario
+from fwca_core.schedule import Schedule
 from fwca_core.world import World
+
+from .convert import autopilot_command, tick_message
 
 # Reliable and unbounded so that the recorder loses nothing (PLATFORM.md: KEEP_LAST drops).
 RECORDED_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
-COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                         reliability=ReliabilityPolicy.RELIABLE)
 
 
 def stamp_of(seconds):
@@ -48,22 +54,35 @@ class WorldNode(Node):
         self.scenario_file = self._declare('scenario_file', '', 'scenario YAML file to fly')
         config = self._declare('config_dir', str(default_config_dir()),
                                'folder holding airframes/ and algorithm.yaml')
-        step = self._declare('step', 0.01, 'integration step, s')
+        step = self._declare('step', 0.0, 'integration step, s; 0: config/algorithm.yaml')
         truth_rate = self._declare('truth_rate', 50.0, 'rate of /<id>/truth and /<id>/state, Hz')
         self.real_time_factor = self._declare(
             'real_time_factor', 1.0, 'simulated seconds per wall second; 0 runs unpaced')
         self.wait_subscribers = self._declare(
             'wait_for_subscribers', 0,
             'start only when every truth topic has this many subscribers (the recorder)')
+        self.mode = self._declare('mode', 'unpaced',
+                                  'lockstep (wait for agents), realtime, or unpaced (no agents)')
+        self.agent_ids = [a for a in self._declare('agents', [''], 'ids of the agent nodes')
+                          if a]
+        self.wait_timeout = self._declare('lockstep_timeout', 60.0,
+                                          'wall s to wait for an agent before giving up')
         self.scenario = load_scenario(self.scenario_file, config)
+        algorithm = load_algorithm_config(f'{config}/algorithm.yaml')
+        if step <= 0.0:
+            step = algorithm.integration_step_s
+        self.schedule = Schedule(dataclasses.replace(algorithm, integration_step_s=step))
         self.world = World(self.scenario, config, step)
         self.steps_per_sample = max(1, round(1.0 / (truth_rate * step)))
         self.total_steps = round(self.scenario.duration / step)
         self.clock_pub = self.create_publisher(Clock, '/clock', RECORDED_QOS)
         self.status_pub = self.create_publisher(String, '/world/status', RECORDED_QOS)
+        self.tick_pub = self.create_publisher(Tick, '/world/tick', RECORDED_QOS)
+        self.create_subscription(TickDone, '/lockstep/done', self._on_done, RECORDED_QOS)
         self.truth_pubs, self.state_pubs = [], []
-        self.commands_received = 0
+        self.commands_received = {}
         self.commands_dropped = 0
+        self.done = {}  # agent id -> (tick, commands_sent, datalink_sent) of its last TickDone
         for aircraft_id in self.world.ids:
             self.truth_pubs.append(
                 self.create_publisher(Odometry, f'/{aircraft_id}/truth', RECORDED_QOS))
@@ -72,7 +91,7 @@ class WorldNode(Node):
             self.create_subscription(
                 AircraftCommand, f'/{aircraft_id}/command',
                 lambda msg, aircraft_id=aircraft_id: self._on_command(aircraft_id, msg),
-                COMMAND_QOS)
+                RECORDED_QOS)
 
     def _declare(self, name, default, description):
         return self.declare_parameter(
@@ -80,30 +99,48 @@ class WorldNode(Node):
 
     def _on_command(self, aircraft_id, msg):
         # Bad data on a topic is dropped and counted, never a crash.
-        values = (msg.heading, msg.altitude, msg.flight_path_angle, msg.bank_increment,
-                  msg.load_factor)
-        if msg.id != aircraft_id or not all(math.isfinite(v) for v in values) or \
-                msg.mode not in (AircraftCommand.MODE_HOLD, AircraftCommand.MODE_MANEUVER):
+        try:
+            if msg.id != aircraft_id:
+                raise ValueError(f'addressed to {msg.id!r}')
+            command = autopilot_command(msg)
+        except ValueError as error:
             self.commands_dropped += 1
-            self.get_logger().warning(f'dropped a malformed command on /{aircraft_id}/command')
+            self.get_logger().warning(f'dropped a command on /{aircraft_id}/command: {error}')
             return
-        self.commands_received += 1
-        if msg.mode == AircraftCommand.MODE_HOLD:
-            command = AutopilotCommand(mode='hold', heading=msg.heading, altitude=msg.altitude,
-                                       flight_path=msg.flight_path_angle,
-                                       hold_climb=msg.flight_path_angle != 0.0)
-        else:
-            command = AutopilotCommand(
-                mode='maneuver', bank_increment=msg.bank_increment,
-                load_factor=None if msg.hold_load_factor else msg.load_factor,
-                maneuver=msg.maneuver)
+        self.commands_received[aircraft_id] = self.commands_received.get(aircraft_id, 0) + 1
         self.world.apply_command(aircraft_id, command)
+
+    def _on_done(self, msg):
+        self.done[msg.id] = (int(msg.tick), int(msg.commands_sent), int(msg.datalink_sent))
+
+    def all_done(self, tick):
+        """Return whether every agent finished `tick` and its commands have arrived."""
+        for agent_id in self.agent_ids:
+            answer = self.done.get(agent_id)
+            if answer is None or answer[0] < tick or \
+                    self.commands_received.get(agent_id, 0) < answer[1]:
+                return False
+        return True
+
+    def datalink_published(self):
+        """Return how many datalink messages the agents have reported publishing."""
+        return sum(answer[2] for answer in self.done.values())
+
+    def publish_tick(self):
+        """Announce the present instant to the agents."""
+        truth = self.world.truth()
+        self.tick_pub.publish(tick_message(self.world.steps_taken, stamp_of(truth.time),
+                                           self.datalink_published(), self.world, truth))
 
     def publishers_ready(self):
         """Return whether every recorded topic has the subscribers it should wait for."""
         needed = self.wait_subscribers
         publishers = self.truth_pubs + self.state_pubs + [self.clock_pub, self.status_pub]
-        return all(p.get_subscription_count() >= needed for p in publishers)
+        if not all(p.get_subscription_count() >= needed for p in publishers):
+            return False
+        # every agent listens to the ticks and has its TickDone publisher matched
+        return (self.tick_pub.get_subscription_count() >= needed + len(self.agent_ids)
+                and self.count_publishers('/lockstep/done') >= len(self.agent_ids))
 
     def publish_sample(self):
         """Publish /clock and every aircraft's truth and state at the present simulated time."""
@@ -167,25 +204,40 @@ class WorldNode(Node):
 
 
 def run_world(node, executor):
-    """Fly the scenario to its end, paced by the real-time factor."""
+    """Fly the scenario to its end: lockstep, realtime or unpaced."""
     while not node.publishers_ready():
         executor.spin_once(timeout_sec=0.05)
     node.get_logger().info(
         f'flying {node.scenario.name}: {len(node.world.ids)} aircraft, '
-        f'{node.scenario.duration} s simulated')
+        f'{node.scenario.duration} s simulated, {node.mode}, agents {node.agent_ids}')
     node.publish_status('{"event": "start", "sim_time": 0.0}')
-    node.publish_sample()
+    rate = node.real_time_factor if node.mode != 'lockstep' else 0.0
     wall_start = time.monotonic()
-    while node.world.steps_taken < node.total_steps:
+    while True:
+        tick = node.world.steps_taken
+        if tick % node.steps_per_sample == 0:
+            node.publish_sample()
+        if tick >= node.total_steps:
+            break
         executor.spin_once(timeout_sec=0.0)  # commands that arrived
-        steps = min(node.steps_per_sample, node.total_steps - node.world.steps_taken)
-        node.world.advance(steps)
-        node.publish_sample()
-        if node.real_time_factor > 0.0:
-            ahead = node.world.time / node.real_time_factor - (time.monotonic() - wall_start)
+        if node.agent_ids and node.schedule.due(tick):
+            node.publish_tick()
+            if node.mode == 'lockstep':
+                waited_since = time.monotonic()
+                while not node.all_done(tick):
+                    executor.spin_once(timeout_sec=0.01)
+                    if time.monotonic() - waited_since > node.wait_timeout:
+                        missing = [a for a in node.agent_ids if not node.done.get(a) or
+                                   node.done[a][0] < tick]
+                        raise TimeoutError(f'no answer from agents {missing} at tick {tick}')
+        node.world.advance(1)
+        if rate > 0.0:
+            ahead = node.world.time / rate - (time.monotonic() - wall_start)
             if ahead > 0.0:
                 time.sleep(ahead)
-    node.publish_status(f'{{"event": "finished", "sim_time": {node.world.time:.6f}}}')
+    node.publish_status(f'{{"event": "finished", "sim_time": {node.world.time:.6f}, '
+                        f'"wall_time": {time.monotonic() - wall_start:.3f}, '
+                        f'"commands_dropped": {node.commands_dropped}}}')
     # Give reliable delivery a moment to finish before the participant goes away.
     end = time.monotonic() + 0.5
     while time.monotonic() < end:
@@ -204,6 +256,9 @@ def main(args=None):
     except ConfigError as error:
         print('\n'.join(error.problems), file=sys.stderr)
         return 2
+    except TimeoutError as error:
+        print(f'world: {error}', file=sys.stderr)
+        return 3
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

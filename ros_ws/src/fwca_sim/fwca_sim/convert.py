@@ -1,0 +1,173 @@
+"""Conversions between the core's types and fwca_msgs, and the datalink's cheap header read.
+
+Nodes only convert; every decision stays in fwca_core.
+"""
+
+import math
+import struct
+
+from fwca_msgs.msg import AircraftCommand, DatalinkMessage, Tick
+import numpy as np
+
+from fwca_core.agent import TrajectoryMessage
+from fwca_core.flight import AutopilotCommand
+from fwca_core.modules import Snapshot
+
+MAX_DATALINK_BYTES = 64 * 1024  # a real message of 3 x 50 points is about 5 KB
+
+
+class MalformedMessageError(ValueError):
+    """A datalink message that cannot be what an agent sent."""
+
+
+# ---- commands -------------------------------------------------------------------------------
+def command_message(aircraft_id, command, stamp):
+    """Return the AircraftCommand of an AutopilotCommand."""
+    msg = AircraftCommand()
+    msg.header.stamp = stamp
+    msg.id = aircraft_id
+    if command.mode == 'hold':
+        msg.mode = AircraftCommand.MODE_HOLD
+        msg.heading = float(command.heading)
+        msg.altitude = float(command.altitude)
+        msg.flight_path_angle = float(command.flight_path if command.hold_climb else 0.0)
+    else:
+        msg.mode = AircraftCommand.MODE_MANEUVER
+        msg.bank_increment = float(command.bank_increment)
+        msg.hold_load_factor = command.load_factor is None
+        msg.load_factor = 0.0 if command.load_factor is None else float(command.load_factor)
+    msg.maneuver = command.maneuver
+    return msg
+
+
+def autopilot_command(msg):
+    """Return the AutopilotCommand of an AircraftCommand, or raise ValueError if it is bad."""
+    values = (msg.heading, msg.altitude, msg.flight_path_angle, msg.bank_increment,
+              msg.load_factor)
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError('non-finite value')
+    if msg.mode == AircraftCommand.MODE_HOLD:
+        return AutopilotCommand(mode='hold', heading=msg.heading, altitude=msg.altitude,
+                                flight_path=msg.flight_path_angle,
+                                hold_climb=msg.flight_path_angle != 0.0)
+    if msg.mode == AircraftCommand.MODE_MANEUVER:
+        return AutopilotCommand(mode='maneuver', bank_increment=msg.bank_increment,
+                                load_factor=None if msg.hold_load_factor else msg.load_factor,
+                                maneuver=msg.maneuver)
+    raise ValueError(f'unknown mode {msg.mode}')
+
+
+# ---- datalink -------------------------------------------------------------------------------
+def datalink_message(message, stamp):
+    """Return the DatalinkMessage of a core TrajectoryMessage."""
+    msg = DatalinkMessage()
+    msg.header.stamp = stamp
+    msg.header.frame_id = 'map'
+    msg.sender = message.sender
+    msg.sequence = int(message.sequence)
+    msg.position.x, msg.position.y, msg.position.z = map(float, message.position)
+    msg.velocity.x, msg.velocity.y, msg.velocity.z = map(float, message.velocity)
+    msg.wing_span = float(message.wing_span)
+    msg.tag = message.tag
+    msg.active = message.active
+    msg.maneuvers = list(message.maneuvers)
+    msg.positions = np.ascontiguousarray(message.positions, dtype=np.float64).ravel().tolist()
+    msg.current = np.ascontiguousarray(message.current, dtype=np.float64).ravel().tolist()
+    msg.recovery = [] if message.recovery is None else np.ascontiguousarray(
+        message.recovery, dtype=np.float64).ravel().tolist()
+    return msg
+
+
+def _string(data, offset):
+    offset += -offset % 4
+    (length,) = struct.unpack_from('<I', data, offset)
+    if length == 0 or offset + 4 + length > len(data):
+        raise MalformedMessageError('bad string')
+    text = bytes(data[offset + 4:offset + 3 + length]).decode('utf-8')
+    return text, offset + 4 + length
+
+
+def peek_datalink(raw):
+    """Read (stamp s, sender, sequence, position (3,)) from a DatalinkMessage's CDR bytes.
+
+    Costs a few struct reads, so a receiver can drop what is out of range, unknown or bad
+    without decoding the trajectories. Offsets count from after the 4-byte encapsulation.
+    """
+    if len(raw) > MAX_DATALINK_BYTES:
+        raise MalformedMessageError('oversized')
+    data = memoryview(raw)[4:]
+    try:
+        sec, nanosec = struct.unpack_from('<iI', data, 0)
+        _, offset = _string(data, 8)  # frame_id
+        sender, offset = _string(data, offset)
+        offset += -offset % 8
+        (sequence,) = struct.unpack_from('<Q', data, offset)
+        position = struct.unpack_from('<3d', data, offset + 8)
+    except (struct.error, UnicodeDecodeError) as error:
+        raise MalformedMessageError(str(error)) from None
+    return sec + nanosec * 1e-9, sender, sequence, np.array(position)
+
+
+def trajectory_message(msg, maneuver_ids, points):
+    """Return the core TrajectoryMessage of a decoded DatalinkMessage, checked.
+
+    :param maneuver_ids: the maneuver pool's ids (anything else is malformed)
+    :param points: points per trajectory
+    """
+    count = len(msg.maneuvers)
+    if not 1 <= count <= 9 or any(m not in maneuver_ids for m in msg.maneuvers):
+        raise MalformedMessageError('bad maneuver list')
+    positions = np.asarray(msg.positions, dtype=np.float64)
+    current = np.asarray(msg.current, dtype=np.float64)
+    recovery = np.asarray(msg.recovery, dtype=np.float64)
+    if positions.size != count * points * 3 or current.size != points * 3 or \
+            recovery.size not in (0, points * 3):
+        raise MalformedMessageError('bad trajectory sizes')
+    vectors = (msg.position.x, msg.position.y, msg.position.z, msg.velocity.x, msg.velocity.y,
+               msg.velocity.z, msg.wing_span)
+    if not (np.isfinite(positions).all() and np.isfinite(current).all()
+            and np.isfinite(recovery).all() and all(math.isfinite(v) for v in vectors)):
+        raise MalformedMessageError('non-finite value')
+    if msg.wing_span <= 0.0 or (msg.tag and msg.tag not in msg.maneuvers) or \
+            (msg.active and msg.active not in msg.maneuvers):
+        raise MalformedMessageError('bad tag, active maneuver or span')
+    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return TrajectoryMessage(
+        msg.sender, int(msg.sequence), stamp, tuple(msg.maneuvers),
+        positions.reshape(count, points, 3), msg.tag, msg.active, float(msg.wing_span),
+        np.array(vectors[0:3]), np.array(vectors[3:6]), current.reshape(points, 3),
+        recovery.reshape(points, 3) if recovery.size else None)
+
+
+# ---- the tick -------------------------------------------------------------------------------
+def tick_message(tick, stamp, datalink_published, world, truth):
+    """Return the Tick announcing one instant: every aircraft's true state (world.World)."""
+    msg = Tick()
+    msg.header.stamp = stamp
+    msg.header.frame_id = 'map'
+    msg.tick = int(tick)
+    msg.datalink_published = int(datalink_published)
+    msg.ids = list(world.ids)
+    msg.positions = truth.position.ravel().tolist()
+    msg.velocities = truth.velocity.ravel().tolist()
+    msg.cooperative = [bool(spec.cooperative) for spec in world.scenario.aircraft]
+    msg.wing_spans = [float(v) for v in world.wing_spans]
+    msg.dynamics_states = world.states.ravel().tolist()
+    msg.commands = world.commands.ravel().tolist()
+    msg.plans = world.plans.ravel().tolist()
+    msg.cruise_speeds = world.cruise_speed.tolist()
+    return msg
+
+
+def snapshot_of(msg, time, state_size, command_size):
+    """Return the core Snapshot (true positions; the agent adds surveillance noise) of a Tick."""
+    count = len(msg.ids)
+    positions = np.asarray(msg.positions, dtype=np.float64).reshape(count, 3)
+    velocities = np.asarray(msg.velocities, dtype=np.float64).reshape(count, 3)
+    return Snapshot(
+        int(msg.tick), time, list(msg.ids), positions, velocities,
+        np.asarray(msg.cooperative, dtype=bool), np.asarray(msg.wing_spans, dtype=np.float64),
+        np.asarray(msg.dynamics_states, dtype=np.float64).reshape(count, state_size),
+        np.asarray(msg.commands, dtype=np.float64).reshape(count, command_size),
+        np.asarray(msg.plans, dtype=np.float64).reshape(count, command_size), positions,
+        velocities)
