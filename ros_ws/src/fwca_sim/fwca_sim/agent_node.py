@@ -93,6 +93,8 @@ class AgentNode(Node):
         latency = self._declare('latency', -1.0, "datalink mean latency, s; -1: the scenario's")
         loss = self._declare('loss', -1.0, "datalink loss probability; -1: the scenario's")
         self.peers = self._declare('agent_count', 0, 'agents in the graph (lockstep start)')
+        self.expected_recorders = self._declare(
+            'wait_for_recorders', 0, 'start only when this many recorders hear every topic')
         self.scenario = load_scenario(scenario_file, config)
         self.algorithm = self._algorithm_parameters(load_algorithm_config(
             f'{config}/algorithm.yaml'))
@@ -288,9 +290,21 @@ class AgentNode(Node):
         self.stats_pub.publish(String(data=json.dumps(self.receiver.counts())))
 
     def datalink_ready(self):
-        """Return whether every agent's datalink publisher is matched (lockstep start)."""
+        """Return whether everything this agent publishes will be heard from the first tick.
+
+        Every agent's datalink publisher is matched with every agent (and the recorder), the
+        commands with the world (and the recorder), the logs with the recorder: a message
+        published before discovery has matched its subscribers would be lost.
+        """
+        recorder = self.expected_recorders
+        logs = (self.events_pub, self.decisions_pub, self.stats_pub, self.receipts_pub,
+                self.deadline_pub)
         return (self.count_publishers('/datalink') >= self.peers
-                and self.datalink_pub.get_subscription_count() >= self.peers)
+                and self.datalink_pub.get_subscription_count() >= self.peers + recorder
+                and self.command_pub.get_subscription_count() >= 1 + recorder
+                and self.done_pub.get_subscription_count() >= (1 if self.mode == 'lockstep'
+                                                               else 0)
+                and all(p.get_subscription_count() >= recorder for p in logs))
 
 
 def _header(stamp):

@@ -106,7 +106,8 @@ def command_run(options):
             'seed': -1 if options.seed is None else options.seed,
             'latency': -1.0 if options.latency is None else options.latency,
             'loss': -1.0 if options.loss is None else options.loss,
-            'agent_count': len(agents)}, out, env, namespace=f'/{aircraft_id}'))
+            'agent_count': len(agents), 'wait_for_recorders': 1}, out, env,
+            namespace=f'/{aircraft_id}'))
     world = launcher.Process('world', 'world', {
         'scenario_file': str(scenario.source), 'config_dir': str(config_dir()),
         'real_time_factor': rate, 'wait_for_subscribers': 1, 'mode': world_mode,

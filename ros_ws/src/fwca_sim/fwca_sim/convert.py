@@ -128,7 +128,9 @@ def trajectory_message(msg, maneuver_ids, points):
     if not (np.isfinite(positions).all() and np.isfinite(current).all()
             and np.isfinite(recovery).all() and all(math.isfinite(v) for v in vectors)):
         raise MalformedMessageError('non-finite value')
-    if msg.wing_span <= 0.0 or (msg.tag and msg.tag not in msg.maneuvers) or \
+    # The tag may have left the three candidates since the last evaluation; the active
+    # maneuver never does.
+    if msg.wing_span <= 0.0 or (msg.tag and msg.tag not in maneuver_ids) or \
             (msg.active and msg.active not in msg.maneuvers):
         raise MalformedMessageError('bad tag, active maneuver or span')
     stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9

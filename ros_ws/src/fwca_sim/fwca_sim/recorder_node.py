@@ -89,8 +89,8 @@ class RecorderNode(Node):
         self.channels[topic] = channel_id
         self.create_subscription(
             message_class(type_name), topic,
-            lambda data, channel_id=channel_id: self.write(channel_id, data), RECORDING_QOS,
-            raw=True)
+            lambda data, info, channel_id=channel_id: self.write(channel_id, data, info),
+            RECORDING_QOS, raw=True)
 
     def discover(self):
         """Subscribe to every topic that appeared since the last look."""
@@ -102,13 +102,18 @@ class RecorderNode(Node):
             except (LookupError, ImportError, AttributeError) as error:
                 self.get_logger().warning(f'not recording {topic}: {error}')
 
-    def write(self, channel_id, data):
-        """Write one message's CDR bytes, stamped with the wall-clock receive time."""
+    def write(self, channel_id, data, info):
+        """Write one message's CDR bytes, stamped with the wall-clock receive time.
+
+        The MCAP sequence is the publisher's own sequence number, and the publish time its
+        source timestamp, so a gap in a publisher's numbers in the file means a lost message.
+        """
         if self.closed:
             return
         now = time.time_ns()
         self.writer.add_message(channel_id=channel_id, log_time=now, data=bytes(data),
-                                publish_time=now, sequence=self.sequence)
+                                publish_time=int(info.get('source_timestamp') or now),
+                                sequence=int(info.get('publication_sequence_number') or 0))
         self.sequence += 1
         self.last_write = time.monotonic()
         if channel_id == self.channels.get('/world/status') and b'finished' in bytes(data):
