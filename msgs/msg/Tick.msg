@@ -7,9 +7,11 @@
 std_msgs/Header header
 # world step index of this instant (time = tick * step)
 uint64 tick
-# datalink messages published on /datalink by all agents before this instant; an agent starts
-# the tick once it has received that many (lockstep: every agent sees the same messages)
-uint64 datalink_published
+# agents of the graph, and how many messages each had published on /datalink before this
+# instant (its sequence numbers 1..n); an agent starts the tick once it has received all of them
+# (lockstep: every agent works on the same messages, whatever the machine's load)
+string[] agents
+uint64[] datalink_published
 # aircraft ids, scenario order; the arrays below follow it
 string[] ids
 # positions (x, y, z) m and velocities (x, y, z) m/s in map (ENU), 3 per aircraft

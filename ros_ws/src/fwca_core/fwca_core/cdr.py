@@ -1,8 +1,9 @@
 """CDR (XCDR1, little endian) encoding of the few message types the core writes without ROS.
 
 The in-process engine records `nav_msgs/msg/Odometry` and `std_msgs/msg/String` so that its
-run.mcap reads exactly like the graph's; these encoders give the bytes rclpy's serializer gives
-(tests/test_recording.py checks them against mcap-ros2-support's decoder and against rclpy).
+run.mcap reads exactly like the graph's, and the world node publishes its 50 Hz truth and state
+as these bytes (a struct pack instead of building rclpy message objects field by field).
+tests/test_cdr.py checks every encoder against rclpy's deserializer.
 """
 
 import struct
@@ -56,4 +57,21 @@ def encode_string(text):
     """Return the CDR bytes of a std_msgs/msg/String."""
     buffer = _Buffer()
     buffer.string(text)
+    return ENCAPSULATION + bytes(buffer.data)
+
+
+def encode_aircraft_state(stamp_s, aircraft_id, position, velocity, orientation_xyzw,
+                          angular_velocity, scalars, mode, maneuver):
+    """Return the CDR bytes of a fwca_msgs/msg/AircraftState.
+
+    :param scalars: the 13 float64 fields from airspeed to thrust, in the message's order
+    """
+    buffer = _Buffer()
+    buffer.pack('<iI', *split_stamp(stamp_s))
+    buffer.string('map')
+    buffer.string(aircraft_id)
+    buffer.pack('<13d', *position, *velocity, *orientation_xyzw, *angular_velocity)
+    buffer.pack('<13d', *scalars)
+    buffer.pack('<B', mode)
+    buffer.string(maneuver)
     return ENCAPSULATION + bytes(buffer.data)

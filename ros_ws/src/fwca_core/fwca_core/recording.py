@@ -137,3 +137,14 @@ def summarise(path):
         tracks.times, tracks.positions, duration=metadata.get('duration', tracks.times[-1]),
         wall_time=wall_time_span(path), activations=activations,
         datalink=stats[-1] if stats else None)
+
+
+def count_messages(path, wanted):
+    """Return how many messages the topics `wanted(topic)` accepts hold in a recording."""
+    with open(path, 'rb') as stream:
+        summary = make_reader(stream).get_summary()
+    if summary is None or summary.statistics is None:
+        return 0
+    counts = summary.statistics.channel_message_counts
+    return int(sum(counts.get(cid, 0) for cid, channel in summary.channels.items()
+                   if wanted(channel.topic)))

@@ -22,7 +22,7 @@ import time
 from fwca_msgs.msg import AircraftCommand, DatalinkMessage, MissedDeadline, Tick, TickDone
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -51,6 +51,7 @@ from .convert import (
     snapshot_of,
     trajectory_message,
 )
+from .executors import make_executor
 from .world_node import stamp_of
 
 LOSSLESS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
@@ -125,6 +126,10 @@ class AgentNode(Node):
         self.unheard = []  # messages stamped at a tick this agent has not reached yet
         self.pending = []  # ticks received, not yet processed
         self.datalink_received = 0
+        # per cooperative sender: highest n such that its messages 1..n have all arrived
+        self.contiguous = {s.id: 0 for s in self.scenario.aircraft
+                           if s.cooperative and s.id != self.aircraft_id}
+        self.seen = {sender: set() for sender in self.contiguous}
         self.commands_sent = 0
         self.datalink_sent = 0
         self.finished = False
@@ -148,6 +153,9 @@ class AgentNode(Node):
         self.create_subscription(String, '/world/status', self._on_status, LOSSLESS)
         self.events_published = 0
         self.decisions_published = 0
+        self.tick_cpu = 0.0  # s of CPU spent working on ticks
+        self.slowest = (0.0, 0)  # (wall s, tick) of the slowest tick
+        self.ticks_processed = 0
 
     def _declare(self, name, default, description):
         return self.declare_parameter(
@@ -184,6 +192,11 @@ class AgentNode(Node):
             return
         if sender == self.aircraft_id:
             return  # DDS hands a node its own messages too
+        if sender in self.contiguous:
+            self.seen[sender].add(sequence)
+            while self.contiguous[sender] + 1 in self.seen[sender]:
+                self.contiguous[sender] += 1
+                self.seen[sender].discard(self.contiguous[sender])
         self.unheard.append((stamp, sender, sequence, position, raw))
 
     def _hear_due(self, now):
@@ -228,12 +241,21 @@ class AgentNode(Node):
         if not self.pending:
             return None
         tick = self.pending[0]
-        if self.mode == 'lockstep' and self.datalink_received < tick.datalink_published:
-            return None
+        if self.mode == 'lockstep':
+            for sender, count in zip(tick.agents, tick.datalink_published):
+                if sender != self.aircraft_id and self.contiguous.get(sender, 0) < count:
+                    return None
         return self.pending.pop(0)
 
     def process(self, msg):
         """Do the work due at one tick and publish it (then, in lockstep, report done)."""
+        cpu_started, wall_started = time.process_time(), time.monotonic()
+        self._process(msg)
+        self.tick_cpu += time.process_time() - cpu_started
+        self.ticks_processed += 1
+        self.slowest = max(self.slowest, (time.monotonic() - wall_started, int(msg.tick)))
+
+    def _process(self, msg):
         started = time.monotonic()
         tick = int(msg.tick)
         now = self.schedule.time(tick)
@@ -318,7 +340,7 @@ def main(args=None):
     node = None
     try:
         node = AgentNode()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         while not node.datalink_ready():
             executor.spin_once(timeout_sec=0.05)
@@ -329,6 +351,10 @@ def main(args=None):
                 continue
             node.process(tick)
         node.publish_stats()
+        node.get_logger().info(
+            f'{node.ticks_processed} ticks, {node.tick_cpu:.3f} s CPU on them, '
+            f'{time.process_time():.3f} s CPU in all; slowest tick {node.slowest[1]}: '
+            f'{node.slowest[0] * 1e3:.1f} ms')
         end = time.monotonic() + 0.5  # let reliable delivery finish
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)

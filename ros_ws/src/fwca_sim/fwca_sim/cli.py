@@ -131,9 +131,26 @@ def command_run(options):
         print('fwca: interrupted; every process stopped', file=sys.stderr)
         return 130
     summary = _summarise(mcap_path, out)
-    print(f'fwca: {summary["sim_time"]} s simulated in {time.monotonic() - wall_start:.1f} s '
-          f'wall; recording {mcap_path}')
+    wall = time.monotonic() - wall_start
+    _report_processes(processes, summary, out, wall)
+    print(f'fwca: {summary["sim_time"]} s simulated in {wall:.1f} s wall; recording '
+          f'{mcap_path}')
     return 0
+
+
+def _report_processes(processes, summary, out, wall):
+    """Print and store each process's CPU time, and what the recording says of deadlines."""
+    from fwca_core.recording import count_messages
+    sim = max(summary['sim_time'], 1e-9)
+    cpu = {p.name: round(p.cpu_seconds, 3) for p in processes if p.cpu_seconds is not None}
+    missed = count_messages(out / 'run.mcap', lambda t: t.endswith('/deadline_missed'))
+    info = {'wall_time_s': round(wall, 3), 'sim_time_s': summary['sim_time'],
+            'recording_span_s': summary['wall_time'], 'cpu_seconds': cpu,
+            'cpu_share_of_sim_time': {k: round(v / sim, 4) for k, v in cpu.items()},
+            'missed_deadlines': missed}
+    (out / 'processes.json').write_text(json.dumps(info, indent=2) + '\n')
+    shares = ', '.join(f'{k} {100 * v / sim:.1f} %' for k, v in cpu.items())
+    print(f'fwca: CPU per simulated second: {shares}; missed deadlines: {missed}')
 
 
 def _stop_all(processes):

@@ -143,12 +143,16 @@ def trajectory_message(msg, maneuver_ids, points):
 
 # ---- the tick -------------------------------------------------------------------------------
 def tick_message(tick, stamp, datalink_published, world, truth):
-    """Return the Tick announcing one instant: every aircraft's true state (world.World)."""
+    """Return the Tick announcing one instant: every aircraft's true state (world.World).
+
+    :param datalink_published: {agent id: messages it has published on /datalink}
+    """
     msg = Tick()
     msg.header.stamp = stamp
     msg.header.frame_id = 'map'
     msg.tick = int(tick)
-    msg.datalink_published = int(datalink_published)
+    msg.agents = list(datalink_published)
+    msg.datalink_published = [int(n) for n in datalink_published.values()]
     msg.ids = list(world.ids)
     msg.positions = truth.position.ravel().tolist()
     msg.velocities = truth.velocity.ravel().tolist()

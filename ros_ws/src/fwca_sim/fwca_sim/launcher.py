@@ -53,23 +53,31 @@ class Process:
             command += ['-r', f'__ns:={namespace}']
         self.log_path = Path(log_dir) / f'{name}.log'
         self._log = open(self.log_path, 'wb')
+        self.cpu_seconds = None  # user + system CPU time, s, once it has exited
         self.popen = subprocess.Popen(command, stdout=self._log, stderr=subprocess.STDOUT,
                                       stdin=subprocess.DEVNULL, env=env,
                                       preexec_fn=_die_with_parent)
 
     def poll(self):
-        """Return the exit code, or None while running."""
-        return self.popen.poll()
+        """Return the exit code, or None while running; keeps the CPU time it used at exit."""
+        if self.popen.returncode is None:
+            pid, status, usage = os.wait4(self.popen.pid, os.WNOHANG)
+            if pid != 0:
+                self.popen.returncode = os.waitstatus_to_exitcode(status)
+                self.cpu_seconds = usage.ru_utime + usage.ru_stime
+        return self.popen.returncode
 
     def stop(self, timeout=5.0):
         """SIGTERM, then SIGKILL after `timeout` s; return the exit code."""
-        if self.popen.poll() is None:
+        if self.poll() is None:
             self.popen.send_signal(signal.SIGTERM)
-            try:
-                self.popen.wait(timeout)
-            except subprocess.TimeoutExpired:
+            deadline = time.monotonic() + timeout
+            while self.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.02)
+            if self.poll() is None:
                 self.popen.kill()
-                self.popen.wait()
+                while self.poll() is None:
+                    time.sleep(0.02)
         self._log.close()
         return self.popen.returncode
 

@@ -15,12 +15,14 @@ import time
 from mcap.writer import CompressionType, Writer
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from fwca_core.recording import RUN_METADATA
 from fwca_core.schemas import schema_text, type_hash
+
+from .executors import make_executor
 
 RECORDING_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                            reliability=ReliabilityPolicy.RELIABLE,
@@ -63,7 +65,7 @@ class RecorderNode(Node):
                                  {key: json.dumps(value) for key, value in document.items()})
         self.channels = {}
         self.schemas = {}
-        self.sequence = 0
+        self.sequences = {}
         self.closed = False
         for entry in topics:
             if entry:
@@ -87,10 +89,11 @@ class RecorderNode(Node):
             metadata={'offered_qos_profiles': OFFERED_QOS_YAML,
                       'topic_type_hash': type_hash(type_name)})
         self.channels[topic] = channel_id
+        self.sequences[channel_id] = 0
         self.create_subscription(
             message_class(type_name), topic,
-            lambda data, info, channel_id=channel_id: self.write(channel_id, data, info),
-            RECORDING_QOS, raw=True)
+            lambda data, channel_id=channel_id: self.write(channel_id, data), RECORDING_QOS,
+            raw=True)
 
     def discover(self):
         """Subscribe to every topic that appeared since the last look."""
@@ -102,19 +105,19 @@ class RecorderNode(Node):
             except (LookupError, ImportError, AttributeError) as error:
                 self.get_logger().warning(f'not recording {topic}: {error}')
 
-    def write(self, channel_id, data, info):
+    def write(self, channel_id, data):
         """Write one message's CDR bytes, stamped with the wall-clock receive time.
 
-        The MCAP sequence is the publisher's own sequence number, and the publish time its
-        source timestamp, so a gap in a publisher's numbers in the file means a lost message.
+        The MCAP sequence counts the channel's messages from 1. (The EventsExecutor, which the
+        recorder needs to keep up, hands over no publisher sequence numbers; completeness is
+        checked on the messages' own stamps and sequence fields, tests/test_graph.py.)
         """
         if self.closed:
             return
         now = time.time_ns()
+        self.sequences[channel_id] += 1
         self.writer.add_message(channel_id=channel_id, log_time=now, data=bytes(data),
-                                publish_time=int(info.get('source_timestamp') or now),
-                                sequence=int(info.get('publication_sequence_number') or 0))
-        self.sequence += 1
+                                publish_time=now, sequence=self.sequences[channel_id])
         self.last_write = time.monotonic()
         if channel_id == self.channels.get('/world/status') and b'finished' in bytes(data):
             self.finished_at = self.last_write
@@ -136,7 +139,7 @@ def main(args=None):
     """Entry point of `ros2 run fwca_sim recorder`; stops cleanly on SIGINT or SIGTERM."""
     rclpy.init(args=args)
     node = RecorderNode()
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     executor.add_node(node)
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(True))

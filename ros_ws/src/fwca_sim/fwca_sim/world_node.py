@@ -19,7 +19,7 @@ from fwca_msgs.msg import AircraftCommand, AircraftState, Tick, TickDone
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -28,14 +28,20 @@ from std_msgs.msg import String
 from fwca_core import dynamics as dyn
 from fwca_core.airframe import ConfigError
 from fwca_core.algorithm_config import load_algorithm_config
+from fwca_core.cdr import encode_aircraft_state, encode_odometry
 from fwca_core.paths import config_dir as default_config_dir
 from fwca_core.scenario import load_scenario
 from fwca_core.schedule import Schedule
 from fwca_core.world import World
 
 from .convert import autopilot_command, tick_message
+from .executors import make_executor
 
 # Reliable and unbounded so that the recorder loses nothing (PLATFORM.md: KEEP_LAST drops).
+# AircraftState's float64 fields from airspeed to thrust, as dynamics outputs
+STATE_FIELDS = [dyn.Y_AIRSPEED, dyn.Y_ALPHA, dyn.Y_BETA, dyn.Y_LOAD_FACTOR, dyn.Y_BANK,
+                dyn.Y_PITCH, dyn.Y_HEADING, dyn.Y_FLIGHT_PATH, dyn.Y_ELEVATOR, dyn.Y_AILERON,
+                dyn.Y_RUDDER, dyn.Y_THROTTLE, dyn.Y_THRUST]
 RECORDED_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
 
@@ -123,8 +129,8 @@ class WorldNode(Node):
         return True
 
     def datalink_published(self):
-        """Return how many datalink messages the agents have reported publishing."""
-        return sum(answer[2] for answer in self.done.values())
+        """Return {agent id: datalink messages it has reported publishing}."""
+        return {a: self.done[a][2] if a in self.done else 0 for a in self.agent_ids}
 
     def publish_tick(self):
         """Announce the present instant to the agents."""
@@ -145,58 +151,19 @@ class WorldNode(Node):
     def publish_sample(self):
         """Publish /clock and every aircraft's truth and state at the present simulated time."""
         truth = self.world.truth()
-        stamp = stamp_of(truth.time)
-        self.clock_pub.publish(Clock(clock=stamp))
+        self.clock_pub.publish(Clock(clock=stamp_of(truth.time)))
+        states = self.world.states
+        # Odometry's twist is in the child frame: body FLU (the dynamics' body axes are FRD).
+        body_velocity = states[:, dyn.X_U:dyn.X_W + 1] * (1.0, -1.0, -1.0)
+        outputs = truth.outputs[:, STATE_FIELDS]
         for i, aircraft_id in enumerate(self.world.ids):
-            odometry = Odometry()
-            odometry.header.stamp = stamp
-            odometry.header.frame_id = 'map'
-            odometry.child_frame_id = f'{aircraft_id}/base_link'
-            pose = odometry.pose.pose
-            pose.position.x, pose.position.y, pose.position.z = map(float, truth.position[i])
-            (pose.orientation.x, pose.orientation.y, pose.orientation.z,
-             pose.orientation.w) = map(float, truth.orientation[i])
-            # Odometry's twist is in the child frame: body FLU.
-            body_velocity = self._body_velocity(i)
-            twist = odometry.twist.twist
-            twist.linear.x, twist.linear.y, twist.linear.z = body_velocity
-            twist.angular.x, twist.angular.y, twist.angular.z = map(
-                float, truth.angular_velocity[i])
-            self.truth_pubs[i].publish(odometry)
-            self.state_pubs[i].publish(self._state_message(i, aircraft_id, truth, stamp))
-
-    def _body_velocity(self, i):
-        state = self.world.states[i]
-        return float(state[dyn.X_U]), float(-state[dyn.X_V]), float(-state[dyn.X_W])
-
-    def _state_message(self, i, aircraft_id, truth, stamp):
-        out = truth.outputs[i]
-        msg = AircraftState()
-        msg.header.stamp = stamp
-        msg.header.frame_id = 'map'
-        msg.id = aircraft_id
-        msg.position.x, msg.position.y, msg.position.z = map(float, truth.position[i])
-        msg.velocity.x, msg.velocity.y, msg.velocity.z = map(float, truth.velocity[i])
-        (msg.orientation.x, msg.orientation.y, msg.orientation.z,
-         msg.orientation.w) = map(float, truth.orientation[i])
-        (msg.angular_velocity.x, msg.angular_velocity.y,
-         msg.angular_velocity.z) = map(float, truth.angular_velocity[i])
-        msg.airspeed = float(out[dyn.Y_AIRSPEED])
-        msg.alpha = float(out[dyn.Y_ALPHA])
-        msg.beta = float(out[dyn.Y_BETA])
-        msg.load_factor = float(out[dyn.Y_LOAD_FACTOR])
-        msg.bank = float(out[dyn.Y_BANK])
-        msg.pitch = float(out[dyn.Y_PITCH])
-        msg.heading = float(out[dyn.Y_HEADING])
-        msg.flight_path_angle = float(out[dyn.Y_FLIGHT_PATH])
-        msg.elevator = float(out[dyn.Y_ELEVATOR])
-        msg.aileron = float(out[dyn.Y_AILERON])
-        msg.rudder = float(out[dyn.Y_RUDDER])
-        msg.throttle = float(out[dyn.Y_THROTTLE])
-        msg.thrust = float(out[dyn.Y_THRUST])
-        msg.mode = int(self.world.commands[i, dyn.C_MODE])
-        msg.maneuver = self.world.active_maneuver[i]
-        return msg
+            self.truth_pubs[i].publish(encode_odometry(
+                truth.time, 'map', f'{aircraft_id}/base_link', truth.position[i],
+                truth.orientation[i], body_velocity[i], truth.angular_velocity[i]))
+            self.state_pubs[i].publish(encode_aircraft_state(
+                truth.time, aircraft_id, truth.position[i], truth.velocity[i],
+                truth.orientation[i], truth.angular_velocity[i], outputs[i],
+                int(self.world.commands[i, dyn.C_MODE]), self.world.active_maneuver[i]))
 
     def publish_status(self, text):
         """Publish a one-line JSON status on /world/status."""
@@ -250,7 +217,7 @@ def main(args=None):
     node = None
     try:
         node = WorldNode()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         run_world(node, executor)
     except ConfigError as error:

@@ -1,0 +1,59 @@
+"""The core's CDR encoders give what rclpy's deserializer reads back, field for field."""
+
+import math
+
+import pytest
+
+from fwca_core.cdr import encode_aircraft_state, encode_odometry, encode_string
+
+rclpy_serialization = pytest.importorskip('rclpy.serialization')
+
+
+def test_odometry_round_trips_through_rclpy():
+    """encode_odometry: every field as given, zero covariances."""
+    from nav_msgs.msg import Odometry
+    data = encode_odometry(3.02, 'map', 'AB/base_link', (1.5, -2.0, 3248.0),
+                           (0.1, 0.2, 0.3, 0.927), (80.0, 0.5, -1.0), (0.01, 0.02, 0.1))
+    msg = rclpy_serialization.deserialize_message(data, Odometry)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (3, 20_000_000)
+    assert msg.header.frame_id == 'map' and msg.child_frame_id == 'AB/base_link'
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    assert (p.x, p.y, p.z) == (1.5, -2.0, 3248.0)
+    assert (q.x, q.y, q.z, q.w) == (0.1, 0.2, 0.3, 0.927)
+    t = msg.twist.twist
+    assert (t.linear.x, t.linear.y, t.linear.z) == (80.0, 0.5, -1.0)
+    assert (t.angular.x, t.angular.y, t.angular.z) == (0.01, 0.02, 0.1)
+    assert list(msg.pose.covariance) == [0.0] * 36
+
+
+def test_aircraft_state_round_trips_through_rclpy():
+    """encode_aircraft_state: the 13 scalars land in airspeed ... thrust, then mode, maneuver."""
+    from fwca_msgs.msg import AircraftState
+    scalars = [float(k) + 0.5 for k in range(13)]
+    data = encode_aircraft_state(1.5, 'H', (1, 2, 3), (4, 5, 6), (0, 0, 0, 1), (7, 8, 9),
+                                 scalars, 1, 'roll_pull_+90')
+    msg = rclpy_serialization.deserialize_message(data, AircraftState)
+    assert msg.id == 'H' and msg.header.frame_id == 'map'
+    assert msg.header.stamp.sec == 1 and msg.header.stamp.nanosec == 500_000_000
+    assert (msg.velocity.x, msg.velocity.y, msg.velocity.z) == (4, 5, 6)
+    assert msg.orientation.w == 1.0 and msg.angular_velocity.z == 9
+    names = ['airspeed', 'alpha', 'beta', 'load_factor', 'bank', 'pitch', 'heading',
+             'flight_path_angle', 'elevator', 'aileron', 'rudder', 'throttle', 'thrust']
+    assert [getattr(msg, n) for n in names] == scalars
+    assert msg.mode == 1 and msg.maneuver == 'roll_pull_+90'
+
+
+def test_string_round_trips_through_rclpy():
+    """encode_string: UTF-8 text of any length."""
+    from std_msgs.msg import String
+    for text in ['', 'a', 'héllo', 'x' * 1001]:
+        assert rclpy_serialization.deserialize_message(encode_string(text), String).data == text
+
+
+def test_stamps_split_without_float_drift():
+    """Simulated times like 0.7 = 70 x 0.01 become exact nanoseconds."""
+    from nav_msgs.msg import Odometry
+    data = encode_odometry(70 * 0.01, 'map', 'A', (0, 0, 0), (0, 0, 0, 1), (0, 0, 0), (0, 0, 0))
+    stamp = rclpy_serialization.deserialize_message(data, Odometry).header.stamp
+    assert stamp.sec == 0 and stamp.nanosec == 700_000_000
+    assert math.isclose(stamp.nanosec * 1e-9, 0.7)
