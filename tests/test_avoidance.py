@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from fwca_core.agent import Agent, Track, TrajectoryMessage
+from fwca_core.agent import Agent, TrajectoryMessage
 from fwca_core.algorithm_config import load_algorithm_config
 from fwca_core.evaluation import combination_count, evaluate, MemberOptions, pad_matrix
 from fwca_core.generation import cpa_offsets, generate
@@ -254,7 +254,7 @@ def test_activation_exactly_when_pmr_crosses_the_threshold(lag_allowance):
         agent.trajectory_maneuvers = ('roll_pull_0', 'roll_pull_-90', 'roll_pull_+90')
         agent.prediction_time = now
         agent.preferred = 'roll_pull_0'
-        agent.tracks['B'] = Track(now, np.zeros(3), np.zeros(3), False, 10.4)
+        agent.update_tracks(now, ['B'], np.zeros((1, 3)), np.zeros((1, 3)), [False], [10.4])
         pmr = agent.predicted_minimum_ranges(own, now)['B'][0]
         command = agent.activate(now, plan=None)
         if command is not None:

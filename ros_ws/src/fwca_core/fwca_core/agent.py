@@ -73,6 +73,36 @@ class Track:
     wing_span: float
 
 
+class Tracks:
+    """The latest surveillance picture, kept as the arrays it came in; Track objects on demand.
+
+    A swarm of N gives every agent N tracks ten times a second; only a few are ever looked at.
+    """
+
+    def __init__(self, owner):
+        self.owner = owner
+        self.index = {}
+
+    def update(self, time, ids, positions, velocities, cooperative, spans):
+        """Replace the picture (arrays in the order of `ids`)."""
+        self.time = time
+        if len(self.index) != len(ids) or getattr(self, '_ids', None) is not ids:
+            self.index = {aircraft_id: k for k, aircraft_id in enumerate(ids)
+                          if aircraft_id != self.owner}
+            self._ids = ids
+        self.positions, self.velocities = positions, velocities
+        self.cooperative, self.spans = cooperative, spans
+
+    def __contains__(self, aircraft_id):
+        return aircraft_id in self.index
+
+    def __getitem__(self, aircraft_id):
+        k = self.index[aircraft_id]
+        return Track(self.time, np.asarray(self.positions[k], dtype=float),
+                     np.asarray(self.velocities[k], dtype=float), bool(self.cooperative[k]),
+                     float(self.spans[k]))
+
+
 class Agent:
     """The collision-avoidance agent of one cooperative aircraft.
 
@@ -97,7 +127,7 @@ class Agent:
         self.message_max_age = message_max_age
         self.step = algorithm.prediction_horizon_s / algorithm.prediction_points
         self.threats = []
-        self.tracks = {}
+        self.tracks = Tracks(aircraft_id)
         self.received = {}
         self.candidates = []
         self.trajectories = None  # (3, K, 3)
@@ -122,11 +152,7 @@ class Agent:
     # ---- inputs -------------------------------------------------------------------------
     def update_tracks(self, time, ids, positions, velocities, cooperative, spans):
         """Take a surveillance picture of the other aircraft (true states, maybe noisy)."""
-        for k, other in enumerate(ids):
-            if other != self.id:
-                self.tracks[other] = Track(time, np.asarray(positions[k], dtype=float),
-                                           np.asarray(velocities[k], dtype=float),
-                                           bool(cooperative[k]), float(spans[k]))
+        self.tracks.update(time, ids, positions, velocities, cooperative, spans)
 
     def receive(self, message):
         """Keep the latest accepted datalink message of each sender."""
@@ -459,11 +485,19 @@ def _rounded(ranges):
 
 def own_kinematics(state):
     """Return (position m, velocity m/s, bank rad, altitude m) ENU of a dynamics state row."""
-    from .flight import truth_enu
-    position, velocity, _, _ = truth_enu(state[None, :])
     q0, q1, q2, q3 = state[dyn.X_Q0:dyn.X_Q3 + 1]
+    u, v, w = state[dyn.X_U:dyn.X_W + 1]
+    # body FRD -> NED rotation applied to the body velocity (no scipy: called every 0.1 s by
+    # every agent)
+    north = (1 - 2 * (q2 * q2 + q3 * q3)) * u + 2 * (q1 * q2 - q0 * q3) * v \
+        + 2 * (q1 * q3 + q0 * q2) * w
+    east = 2 * (q1 * q2 + q0 * q3) * u + (1 - 2 * (q1 * q1 + q3 * q3)) * v \
+        + 2 * (q2 * q3 - q0 * q1) * w
+    down = 2 * (q1 * q3 - q0 * q2) * u + 2 * (q2 * q3 + q0 * q1) * v \
+        + (1 - 2 * (q1 * q1 + q2 * q2)) * w
+    position = np.array([state[dyn.X_EAST], state[dyn.X_NORTH], -state[dyn.X_DOWN]])
     bank = math.atan2(2.0 * (q2 * q3 + q0 * q1), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
-    return position[0], velocity[0], bank, float(position[0, 2])
+    return position, np.array([east, north, -down]), bank, float(position[2])
 
 
 def ud(dt, algorithm):

@@ -93,6 +93,21 @@ def uniforms(seed, sender_key, receiver_key, sequence, stream=0):
     return ((h >> _SHIFT_11).astype(np.float64) * UNIT_53).reshape(shape)
 
 
+def _scalar_mix(z):
+    z = ((z ^ (z >> 30)) * int(MIX_MULTIPLIER_1)) & MASK64
+    z = ((z ^ (z >> 27)) * int(MIX_MULTIPLIER_2)) & MASK64
+    return z ^ (z >> 31)
+
+
+def _scalar_uniform(seed, words, stream):
+    """Return uniforms() of one (sender, receiver, sequence) with Python ints."""
+    gamma = int(GOLDEN_GAMMA)
+    h = _scalar_mix(((int(seed) & MASK64) + gamma) & MASK64)
+    for word in (*words, stream):
+        h = _scalar_mix(((h ^ (int(word) & MASK64)) + gamma) & MASK64)
+    return (h >> 11) * float(UNIT_53)
+
+
 @dataclass(frozen=True)
 class ChannelConfig:
     """The datalink model's parameters.
@@ -173,9 +188,18 @@ class DatalinkChannel:
         return delivered, delay
 
     def decide(self, sender, receiver, sequence):
-        """Decide one delivery; sender and receiver are aircraft ids (or int keys)."""
-        delivered, delay = self.decide_many(_key(sender), _key(receiver), int(sequence))
-        return Delivery(bool(delivered), float(delay))
+        """Decide one delivery; sender and receiver are aircraft ids (or int keys).
+
+        Plain-int arithmetic, the same draws as decide_many (tests check it), without numpy's
+        per-call cost: a ROS agent decides one copy at a time.
+        """
+        cfg = self.config
+        words = (_key(sender), _key(receiver), int(sequence))
+        loss_u = _scalar_uniform(cfg.seed, words, STREAM_LOSS)
+        radius_u = _scalar_uniform(cfg.seed, words, STREAM_DELAY_RADIUS)
+        angle_u = _scalar_uniform(cfg.seed, words, STREAM_DELAY_ANGLE)
+        normal = math.sqrt(-2.0 * math.log1p(-radius_u)) * math.cos(2.0 * math.pi * angle_u)
+        return Delivery(loss_u >= cfg.loss, max(cfg.latency + cfg.jitter * normal, 0.0))
 
 
 def _field(header, name):

@@ -24,7 +24,7 @@ from . import dynamics as dyn
 from .agent import Agent
 from .airframe import P_WING_SPAN
 from .algorithm_config import load_algorithm_config
-from .datalink import ChannelConfig, DatalinkChannel
+from .datalink import ChannelConfig, DatalinkChannel, stable_id_key
 from .modules import run_modules, Snapshot
 from .receiver import Receiver, total_counts
 from .schedule import Schedule, surveillance_positions
@@ -97,6 +97,7 @@ class Engine:
                         aircraft_id, self.channel, cooperative_ids, self.schedule,
                         self.algorithm.datalink_range_m)
         self.agent_index = [self.world.index[a] for a in self.agents]
+        self.keys = {a: stable_id_key(a) for a in self.agents}
         self.threat_manager = ThreatManager(self.algorithm.max_participants,
                                             self.algorithm.neighbourhood_radius_m)
         self.total_ticks = round(scenario.duration / step)
@@ -125,13 +126,25 @@ class Engine:
             self.algorithm, self.world.plan)
         for aircraft_id, command in commands:
             self.world.apply_command(aircraft_id, command)
+        if outgoing:
+            self._broadcast(outgoing, truth)
+
+    def _broadcast(self, outgoing, truth):
+        """Hand each message to every other agent in range, the channel deciding all at once."""
+        receivers = list(self.receivers.values())
+        positions = truth.position[self.agent_index]
         for agent, message in outgoing:
-            sender_position = truth.position[self.world.index[agent.id]]
-            for aircraft_id, receiver in self.receivers.items():
-                if aircraft_id != agent.id:
-                    receiver.hear(message, agent.id, message.sequence, message.stamp,
-                                  sender_position, truth.position[self.world.index[aircraft_id]],
-                                  snapshot.time)
+            sender = self.world.index[agent.id]
+            distance = np.linalg.norm(positions - truth.position[sender], axis=1)
+            near = [k for k in np.flatnonzero(distance <= self.algorithm.datalink_range_m)
+                    if receivers[k].owner != agent.id]
+            if not near:
+                continue
+            delivered, delay = self.channel.decide_many(
+                self.keys[agent.id], np.array([receivers[k].owner_key for k in near],
+                                              dtype=np.uint64), int(message.sequence))
+            for k, ok, dt in zip(near, delivered.tolist(), delay.tolist()):
+                receivers[k].accept(message, agent.id, message.sequence, message.stamp, ok, dt)
 
     # ---- the run ----------------------------------------------------------------------------
     def run(self, progress=None):

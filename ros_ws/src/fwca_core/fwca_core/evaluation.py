@@ -11,11 +11,12 @@ aircraft that holds the same data.
 """
 
 from dataclasses import dataclass, field
+import functools
 import itertools
+import math
 
+import numba
 import numpy as np
-
-from .prediction import uncertainty_radius
 
 
 @dataclass
@@ -71,23 +72,54 @@ def common_grid(t0s, step, points):
     return start + step * np.arange(max(count, 0))
 
 
-def resample(positions, t0, step, times):
-    """Return (M, T, 3): trajectories sampled at t0 + (k+1) step, interpolated at `times`."""
-    index = (np.asarray(times) - t0) / step - 1.0
-    low = np.clip(np.floor(index).astype(int), 0, positions.shape[1] - 1)
-    high = np.clip(low + 1, 0, positions.shape[1] - 1)
-    fraction = np.clip(index - low, 0.0, 1.0)[None, :, None]
-    return positions[:, low] * (1.0 - fraction) + positions[:, high] * fraction
+@numba.njit(cache=True)
+def _sample(positions, m, t, t0, step, out):
+    """Write the position of option m at time t (linear between points) into out (3,)."""
+    count = positions.shape[1]
+    index = (t - t0) / step - 1.0
+    low = min(max(int(math.floor(index)), 0), count - 1)
+    high = min(low + 1, count - 1)
+    fraction = min(max(index - low, 0.0), 1.0)
+    for axis in range(3):
+        out[axis] = positions[m, low, axis] * (1.0 - fraction) + \
+            positions[m, high, axis] * fraction
+
+
+@numba.njit(cache=True)
+def _pad_kernel(positions_i, t0_i, positions_j, t0_j, times, ud_a, ud_b, step):
+    count_i, count_j = positions_i.shape[0], positions_j.shape[0]
+    out = np.full((count_i, count_j), np.inf)
+    at_i = np.empty((count_i, 3))
+    at_j = np.empty((count_j, 3))
+    for k in range(times.shape[0]):
+        t = times[k]
+        dt_i, dt_j = t - t0_i, t - t0_j
+        radii = ud_a * dt_i * dt_i + ud_b * dt_i + ud_a * dt_j * dt_j + ud_b * dt_j
+        for m in range(count_i):
+            _sample(positions_i, m, t, t0_i, step, at_i[m])
+        for n in range(count_j):
+            _sample(positions_j, n, t, t0_j, step, at_j[n])
+        for m in range(count_i):
+            for n in range(count_j):
+                dx = at_i[m, 0] - at_j[n, 0]
+                dy = at_i[m, 1] - at_j[n, 1]
+                dz = at_i[m, 2] - at_j[n, 2]
+                value = math.sqrt(dx * dx + dy * dy + dz * dz) - radii
+                if value < out[m, n]:
+                    out[m, n] = value
+    return out
 
 
 def pad_matrix(positions_i, t0_i, positions_j, t0_j, times, ud_a, ud_b, step):
-    """Return the (Mi, Mj) PAD matrix, m, of two members' options on common instants."""
-    a = resample(positions_i, t0_i, step, times)
-    b = resample(positions_j, t0_j, step, times)
-    distance = np.linalg.norm(a[:, None] - b[None, :], axis=-1)  # (Mi, Mj, T)
-    radii = (uncertainty_radius(times - t0_i, ud_a, ud_b)
-             + uncertainty_radius(times - t0_j, ud_a, ud_b))
-    return (distance - radii[None, None, :]).min(axis=-1)
+    """Return the (Mi, Mj) PAD matrix, m, of two members' options on common instants.
+
+    Each trajectory (points at t0 + (k+1) step) is interpolated linearly at the common instants;
+    compiled, because evaluation and activation call it for every pair at 4 and 10 Hz.
+    """
+    return _pad_kernel(np.ascontiguousarray(positions_i, dtype=np.float64), float(t0_i),
+                       np.ascontiguousarray(positions_j, dtype=np.float64), float(t0_j),
+                       np.asarray(times, dtype=np.float64), float(ud_a), float(ud_b),
+                       float(step))
 
 
 def evaluate(members, ud_a, ud_b, step, points):
@@ -103,9 +135,9 @@ def evaluate(members, ud_a, ud_b, step, points):
         a, b = members[i], members[j]
         pads[(a.id, b.id)] = pad_matrix(a.positions, a.t0, b.positions, b.t0, times, ud_a, ud_b,
                                         step)
-    choices = [[m.fixed] if m.fixed is not None else range(len(m.maneuvers)) for m in members]
-    combinations = np.array(list(itertools.product(*choices)), dtype=int).reshape(
-        -1, len(members))
+    choices = tuple((m.fixed,) if m.fixed is not None else tuple(range(len(m.maneuvers)))
+                    for m in members)
+    combinations = _combinations(choices)
     values = []
     for i, j in itertools.combinations(range(len(members)), 2):
         matrix = pads[(ids[i], ids[j])]
@@ -120,6 +152,15 @@ def evaluate(members, ud_a, ud_b, step, points):
     # lexsort: last key is primary. Rounding keeps float noise from reordering true ties.
     order = np.lexsort((index, np.round(cost, 12), np.round(depth, 9), overlap))
     return Evaluation(ids, combinations, overlap, depth, cost, order, pads)
+
+
+@functools.lru_cache(maxsize=1024)
+def _combinations(choices):
+    """Return the (C, n) option indices of every combination (cached: the same few recur)."""
+    combinations = np.array(list(itertools.product(*choices)), dtype=int).reshape(
+        -1, len(choices))
+    combinations.flags.writeable = False
+    return combinations
 
 
 def combination_count(option_counts):

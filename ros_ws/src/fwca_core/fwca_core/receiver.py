@@ -55,12 +55,20 @@ class Receiver:
             return False
         if distance > self.range_m:
             return False
-        self.heard += 1
         delivery = self.channel.decide(sender, self.owner, int(sequence))
-        if not delivery.delivered:
+        return self.accept(message, sender, sequence, stamp, delivery.delivered, delivery.delay)
+
+    def accept(self, message, sender, sequence, stamp, delivered, delay):
+        """Take a copy heard in range whose fate the channel has decided; queue it if delivered.
+
+        The in-process engine decides all receivers of one message in one vectorised call and
+        comes in here; `hear` decides one copy and does the same.
+        """
+        self.heard += 1
+        if not delivered:
             self.lost += 1
             return False
-        due = float(stamp) + delivery.delay
+        due = float(stamp) + float(delay)
         # Never at the tick it was sent (modules of that tick have run): at zero latency a copy
         # arrives at the next tick, whichever transport carries it.
         tick = max(self.schedule.delivery_tick(due), self.schedule.delivery_tick(stamp) + 1)
