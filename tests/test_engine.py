@@ -75,10 +75,16 @@ def test_decisions_log_scores_every_combination(paper_run):
     for decision in result.decisions:
         options = decision['options']
         committed = decision['committed']
+        scores = decision['scores']
         expected = int(np.prod([1 if k in committed else len(v) for k, v in options.items()]))
-        assert len(decision['scores']) == expected
+        assert len(scores['combinations']) == len(scores['cost']) == expected
+        assert sorted(scores['members']) == sorted(options)
         for member, maneuver in committed.items():
-            assert all(s['combination'][member] == maneuver for s in decision['scores'])
+            column = scores['members'].index(member)
+            assert all(row[column] == maneuver for row in scores['combinations'])
+        # best first: the solution is the first combination
+        best = dict(zip(scores['members'], scores['combinations'][0]))
+        assert best == decision['solution']
         assert decision['tag'] == decision['solution'][decision['id']]
 
 

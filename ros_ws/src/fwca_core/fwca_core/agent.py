@@ -86,7 +86,7 @@ class Tracks:
     def update(self, time, ids, positions, velocities, cooperative, spans):
         """Replace the picture (arrays in the order of `ids`)."""
         self.time = time
-        if len(self.index) != len(ids) or getattr(self, '_ids', None) is not ids:
+        if getattr(self, '_ids', None) is not ids:
             self.index = {aircraft_id: k for k, aircraft_id in enumerate(ids)
                           if aircraft_id != self.owner}
             self._ids = ids
@@ -312,12 +312,7 @@ class Agent:
             # members whose option is fixed: flying it already, or (for a follower) its tag
             'committed': {m.id: m.maneuvers[m.fixed] for m in members if m.fixed is not None
                           and m.maneuvers != [PRESENT_MOTION]},
-            'scores': [
-                {'combination': self._named(result, members, dict(zip(result.members, row))),
-                 'touching': bool(result.overlap[c]),
-                 'overlap_m': round(float(result.depth[c]), 3),
-                 'cost': round(float(result.cost[c]), 6)}
-                for c, row in ((int(c), result.combinations[int(c)]) for c in result.order)],
+            'scores': _scores(result, members),
             'solution': solution, 'tag': self.preferred, 'agreement': self.agreement,
             'resolution': resolution}
         self.decisions.append(decision)
@@ -476,6 +471,24 @@ class Agent:
         self.conflict = set()
         self.last_margin = None
         return plan
+
+
+def _scores(result, members):
+    """Return every combination's score, best first, as columns (compact and cheap to build).
+
+    members: the ids, canonical order; combinations: one row of maneuver ids per combination;
+    touching: some pair's PAD <= 0; overlap_m: total overlap of touching cones, m; cost: sum of
+    1/PAD over the positive pairs, 1/m.
+    """
+    by_id = {m.id: m for m in members}
+    names = [np.array(by_id[member_id].maneuvers, dtype=object) for member_id in result.members]
+    rows = result.combinations[result.order]
+    columns = [names[k][rows[:, k]] for k in range(len(names))]
+    return {'members': list(result.members),
+            'combinations': [list(row) for row in zip(*columns)],
+            'touching': result.overlap[result.order].tolist(),
+            'overlap_m': np.round(result.depth[result.order], 3).tolist(),
+            'cost': np.round(result.cost[result.order], 6).tolist()}
 
 
 def _rounded(ranges):

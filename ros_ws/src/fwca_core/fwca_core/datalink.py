@@ -238,6 +238,24 @@ class Inbox:
         self.drops[reason] += 1
         return False
 
+    def offer_fields(self, sender, sequence, stamp, now):
+        """Offer by fields (a copy already checked well-formed): the checks of offer, fast."""
+        last = self.last_sequence.get(sender)
+        if sender == self.owner_id or (
+                self.known_senders is not None and sender not in self.known_senders):
+            return self.reject('unknown_sender')
+        if stamp > now + TIME_TOLERANCE:
+            return self.reject('future')
+        if now - stamp > self.config.max_age:
+            return self.reject('stale')
+        if last is not None and sequence == last:
+            return self.reject('duplicate')
+        if last is not None and sequence < last:
+            return self.reject('out_of_order')
+        self.last_sequence[sender] = sequence
+        self.accepted += 1
+        return True
+
     def offer(self, message_header, now):
         """Return whether to accept a message; count it as accepted or dropped by reason.
 

@@ -117,23 +117,23 @@ HOLD_LOAD_LIMITS = (-1.0, 3.0)  # g: what the hold mode may ask for
 MIN_AIRSPEED = 1.0       # m/s: keeps the aerodynamic angles defined in a tail slide
 
 
-@numba.njit(cache=True, inline='always')
+@numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
 def _density(altitude_m):
     clamped = min(max(altitude_m, 0.0), 11000.0)
     return 1.225 * (1.0 - LAPSE_RATE * clamped / SEA_LEVEL_TEMPERATURE) ** _DENSITY_EXPONENT
 
 
-@numba.njit(cache=True, inline='always')
+@numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
 def _clip(value, low, high):
     return min(max(value, low), high)
 
 
-@numba.njit(cache=True, inline='always')
+@numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
 def _wrap_pi(angle):
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model='numpy', fastmath=True)
 def closed_loop_derivative(x, u, prm, dx, y):
     """Write dx/dt of one aircraft into `dx` and its outputs (Y_*) into `y`.
 
@@ -382,7 +382,7 @@ def closed_loop_derivative(x, u, prm, dx, y):
     y[Y_LIFT] = lift
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model='numpy', fastmath=True)
 def step_rk4(states, commands, params, dt, steps):
     """Advance every row of `states` by `steps` RK4 steps of `dt` seconds, in place.
 
@@ -419,7 +419,7 @@ def step_rk4(states, commands, params, dt, steps):
                 x[j] /= norm
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model='numpy', fastmath=True)
 def outputs(states, commands, params):
     """Return the (N, OUTPUT_SIZE) outputs (airspeed, alpha, load factor, ...) of every row."""
     n = states.shape[0]
@@ -430,7 +430,7 @@ def outputs(states, commands, params):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model='numpy', fastmath=True)
 def derivatives(states, commands, params):
     """Return the (N, STATE_SIZE) state derivatives of every row (for trim and tests)."""
     n = states.shape[0]

@@ -130,21 +130,24 @@ class Engine:
             self._broadcast(outgoing, truth)
 
     def _broadcast(self, outgoing, truth):
-        """Hand each message to every other agent in range, the channel deciding all at once."""
+        """Hand each message to every other agent in range; one channel call for all copies."""
         receivers = list(self.receivers.values())
         positions = truth.position[self.agent_index]
+        copies = []
         for agent, message in outgoing:
             sender = self.world.index[agent.id]
             distance = np.linalg.norm(positions - truth.position[sender], axis=1)
-            near = [k for k in np.flatnonzero(distance <= self.algorithm.datalink_range_m)
-                    if receivers[k].owner != agent.id]
-            if not near:
-                continue
-            delivered, delay = self.channel.decide_many(
-                self.keys[agent.id], np.array([receivers[k].owner_key for k in near],
-                                              dtype=np.uint64), int(message.sequence))
-            for k, ok, dt in zip(near, delivered.tolist(), delay.tolist()):
-                receivers[k].accept(message, agent.id, message.sequence, message.stamp, ok, dt)
+            for k in np.flatnonzero(distance <= self.algorithm.datalink_range_m).tolist():
+                if receivers[k].owner != agent.id:
+                    copies.append((agent.id, message, k))
+        if not copies:
+            return
+        delivered, delay = self.channel.decide_many(
+            np.array([self.keys[sender] for sender, _, _ in copies], dtype=np.uint64),
+            np.array([receivers[k].owner_key for _, _, k in copies], dtype=np.uint64),
+            np.array([message.sequence for _, message, _ in copies], dtype=np.uint64))
+        for (sender, message, k), ok, dt in zip(copies, delivered.tolist(), delay.tolist()):
+            receivers[k].accept(message, sender, message.sequence, message.stamp, ok, dt)
 
     # ---- the run ----------------------------------------------------------------------------
     def run(self, progress=None):

@@ -25,29 +25,38 @@ MIN_DIVE_ALTITUDE = 300.0  # m: below it a dive is never offered (ground collisi
 
 
 def velocity_frame(velocity):
-    """Return unit vectors (forward, right, up) of the host's velocity frame, ENU."""
-    forward = np.asarray(velocity, dtype=float)
-    forward = forward / max(np.linalg.norm(forward), 1e-9)
-    up_world = np.array([0.0, 0.0, 1.0])
-    right = np.cross(forward, up_world)
-    if np.linalg.norm(right) < 1e-6:  # flying vertically: any horizontal right will do
-        right = np.array([1.0, 0.0, 0.0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    return forward, right, up
+    """Return unit vectors (forward, right, up) of the host's velocity frame, ENU (tuples).
+
+    Plain floats: every agent calls this ten times a second, on one vector.
+    """
+    vx, vy, vz = (float(c) for c in velocity)
+    norm = max(math.sqrt(vx * vx + vy * vy + vz * vz), 1e-9)
+    fx, fy, fz = vx / norm, vy / norm, vz / norm
+    rx, ry = fy, -fx  # forward x up_world
+    horizontal = math.hypot(rx, ry)
+    if horizontal < 1e-6:  # flying vertically: any horizontal right will do
+        rx, ry, horizontal = 1.0, 0.0, 1.0
+    rx, ry, rz = rx / horizontal, ry / horizontal, 0.0
+    up = (ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx)  # right x forward
+    return (fx, fy, fz), (rx, ry, rz), up
 
 
 def cpa_offsets(own_position, own_velocity, positions, velocities, horizon):
     """Return (K, 2) offsets (right, up), m, of each threat at its CPA within the horizon."""
-    dp = np.asarray(positions, dtype=float) - own_position
-    dv = np.asarray(velocities, dtype=float) - own_velocity
-    speed_sq = np.einsum('ij,ij->i', dv, dv)
-    with np.errstate(invalid='ignore', divide='ignore'):
-        t_cpa = np.where(speed_sq > 1e-9, -np.einsum('ij,ij->i', dp, dv) / speed_sq, 0.0)
-    t_cpa = np.clip(t_cpa, 0.0, horizon)
-    at_cpa = dp + dv * t_cpa[:, None]
     _, right, up = velocity_frame(own_velocity)
-    return np.stack([at_cpa @ right, at_cpa @ up], axis=1)
+    px, py, pz = (float(c) for c in own_position)
+    ux, uy, uz = (float(c) for c in own_velocity)
+    offsets = np.empty((len(positions), 2))
+    for k, (position, velocity) in enumerate(zip(positions, velocities)):
+        dx, dy, dz = position[0] - px, position[1] - py, position[2] - pz
+        wx, wy, wz = velocity[0] - ux, velocity[1] - uy, velocity[2] - uz
+        speed_sq = wx * wx + wy * wy + wz * wz
+        t = -(dx * wx + dy * wy + dz * wz) / speed_sq if speed_sq > 1e-9 else 0.0
+        t = min(max(t, 0.0), horizon)
+        cx, cy, cz = dx + wx * t, dy + wy * t, dz + wz * t
+        offsets[k, 0] = cx * right[0] + cy * right[1] + cz * right[2]
+        offsets[k, 1] = cx * up[0] + cy * up[1] + cz * up[2]
+    return offsets
 
 
 def escape_directions(styles, bank):

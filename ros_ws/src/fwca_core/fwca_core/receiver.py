@@ -7,10 +7,12 @@ and over DDS.
 
 import heapq
 import itertools
+import math
 
 import numpy as np
 
 from .datalink import Inbox, stable_id_key
+from .schedule import TIME_TOLERANCE
 
 
 class Receiver:
@@ -68,11 +70,14 @@ class Receiver:
         if not delivered:
             self.lost += 1
             return False
-        due = float(stamp) + float(delay)
+        due = stamp + delay
         # Never at the tick it was sent (modules of that tick have run): at zero latency a copy
-        # arrives at the next tick, whichever transport carries it.
-        tick = max(self.schedule.delivery_tick(due), self.schedule.delivery_tick(stamp) + 1)
-        heapq.heappush(self._queue, (tick, due, stable_id_key(sender), int(sequence),
+        # arrives at the next tick, whichever transport carries it. (schedule.delivery_tick,
+        # inlined: this runs for every copy of every message.)
+        step, tolerance = self.schedule.step, TIME_TOLERANCE
+        tick = max(math.ceil((due - tolerance) / step - 1e-9),
+                   math.ceil((stamp - tolerance) / step - 1e-9) + 1, 0)
+        heapq.heappush(self._queue, (tick, due, stable_id_key(sender), sequence,
                                      next(self._order), message))
         return True
 
@@ -88,11 +93,12 @@ class Receiver:
     def deliver(self, tick):
         """Return the messages due by `tick` that the Inbox accepts, in arrival order."""
         accepted = []
-        while self._queue and self._queue[0][0] <= tick:
-            arrival, _, _, _, _, message = heapq.heappop(self._queue)
+        queue, offer, step = self._queue, self.inbox.offer_fields, self.schedule.step
+        while queue and queue[0][0] <= tick:
+            arrival, _, _, sequence, _, message = heapq.heappop(queue)
             # Judged at its own arrival tick, however late the caller asks (the ROS agent asks
             # only at ticks with work), so staleness is the same in both transports.
-            if self.inbox.offer(message, self.schedule.time(arrival)):
+            if offer(message.sender, sequence, message.stamp, arrival * step):
                 accepted.append(message)
         return accepted
 
