@@ -98,6 +98,11 @@ class Engine:
                         self.algorithm.datalink_range_m)
         self.agent_index = [self.world.index[a] for a in self.agents]
         self.keys = {a: stable_id_key(a) for a in self.agents}
+        self.owner_keys = np.array([r.owner_key for r in self.receivers.values()],
+                                   dtype=np.uint64)
+        # world index -> position among the agents (-1: no agent)
+        self.agent_slot = np.full(len(self.ids), -1)
+        self.agent_slot[self.agent_index] = np.arange(len(self.agent_index))
         self.threat_manager = ThreatManager(self.algorithm.max_participants,
                                             self.algorithm.neighbourhood_radius_m)
         self.total_ticks = round(scenario.duration / step)
@@ -133,21 +138,24 @@ class Engine:
         """Hand each message to every other agent in range; one channel call for all copies."""
         receivers = list(self.receivers.values())
         positions = truth.position[self.agent_index]
-        copies = []
-        for agent, message in outgoing:
-            sender = self.world.index[agent.id]
-            distance = np.linalg.norm(positions - truth.position[sender], axis=1)
-            for k in np.flatnonzero(distance <= self.algorithm.datalink_range_m).tolist():
-                if receivers[k].owner != agent.id:
-                    copies.append((agent.id, message, k))
-        if not copies:
+        owner_keys = self.owner_keys
+        senders = np.array([self.world.index[agent.id] for agent, _ in outgoing])
+        # (messages, receivers) distances at once
+        distance = np.linalg.norm(positions[None, :, :] - truth.position[senders][:, None, :],
+                                  axis=2)
+        in_range = distance <= self.algorithm.datalink_range_m
+        in_range[np.arange(len(outgoing)), self.agent_slot[senders]] = False  # not to itself
+        message_k, receiver_k = np.nonzero(in_range)
+        if not len(message_k):
             return
+        sequences = np.array([m.sequence for _, m in outgoing], dtype=np.uint64)
+        sender_keys = np.array([self.keys[a.id] for a, _ in outgoing], dtype=np.uint64)
         delivered, delay = self.channel.decide_many(
-            np.array([self.keys[sender] for sender, _, _ in copies], dtype=np.uint64),
-            np.array([receivers[k].owner_key for _, _, k in copies], dtype=np.uint64),
-            np.array([message.sequence for _, message, _ in copies], dtype=np.uint64))
-        for (sender, message, k), ok, dt in zip(copies, delivered.tolist(), delay.tolist()):
-            receivers[k].accept(message, sender, message.sequence, message.stamp, ok, dt)
+            sender_keys[message_k], owner_keys[receiver_k], sequences[message_k])
+        for m, k, ok, dt in zip(message_k.tolist(), receiver_k.tolist(), delivered.tolist(),
+                                delay.tolist()):
+            agent, message = outgoing[m]
+            receivers[k].accept(message, agent.id, message.sequence, message.stamp, ok, dt)
 
     # ---- the run ----------------------------------------------------------------------------
     def run(self, progress=None):

@@ -40,9 +40,16 @@ def risk(own_position, own_velocity, positions, velocities):
 
 def rank_threats(ids, risks, distances, closing, max_participants):
     """Return the most imminent Threats, best first; ties broken by id (same on every aircraft)."""
-    candidates = [
-        Threat(ids[k], float(risks[k]), float(distances[k]), float(closing[k]))
-        for k in range(len(ids)) if closing[k] > 0.0]
+    risks = np.asarray(risks, dtype=float)
+    closing = np.asarray(closing, dtype=float)
+    approaching = np.flatnonzero(closing > 0.0)
+    if len(approaching) > max_participants:
+        # Only the few largest risks can make the cut (ties at the boundary kept for the id
+        # order below).
+        cut = np.partition(-risks[approaching], max_participants - 1)[max_participants - 1]
+        approaching = approaching[-risks[approaching] <= cut]
+    candidates = [Threat(ids[k], float(risks[k]), float(distances[k]), float(closing[k]))
+                  for k in approaching.tolist()]
     candidates.sort(key=lambda threat: (-threat.risk, threat.id))
     return candidates[:max_participants]
 
@@ -62,23 +69,43 @@ class ThreatManager:
     def participants(self, host_indices, ids, positions, velocities):
         """Return, for each host index, its list of Threats among all aircraft given.
 
+        Every (host, neighbour) pair of the whole swarm is scored in one vectorised pass, then
+        each host keeps its most imminent, ties by id.
+
         :param host_indices: indices (into ids/positions) of the aircraft that need an answer
         :param ids: every aircraft's id, (N,)
         :param positions: (N, 3) m, ENU; velocities: (N, 3) m/s, ENU
         """
         positions = np.asarray(positions, dtype=float)
         velocities = np.asarray(velocities, dtype=float)
+        hosts = np.asarray(list(host_indices), dtype=int)
+        if not len(hosts):
+            return []
         tree = cKDTree(positions)
-        neighbours = tree.query_ball_point(positions[list(host_indices)],
-                                           self.neighbourhood_radius)
-        result = []
-        for host, near in zip(host_indices, neighbours):
-            others = [k for k in near if k != host]
-            if not others:
-                result.append([])
-                continue
-            r, d, rs = risk(positions[host], velocities[host], positions[others],
-                            velocities[others])
-            result.append(rank_threats([ids[k] for k in others], r, d, rs,
-                                       self.max_participants))
+        neighbours = tree.query_ball_point(positions[hosts], self.neighbourhood_radius)
+        counts = np.array([len(n) for n in neighbours])
+        slot = np.repeat(np.arange(len(hosts)), counts)
+        other = np.fromiter((k for near in neighbours for k in near), dtype=int,
+                            count=int(counts.sum()))
+        host = hosts[slot]
+        keep = other != host
+        slot, host, other = slot[keep], host[keep], other[keep]
+        dp = positions[other] - positions[host]
+        dv = velocities[other] - velocities[host]
+        distance = np.linalg.norm(dp, axis=1)
+        safe = np.maximum(distance, 1e-9)
+        closing = -np.einsum('ij,ij->i', dp, dv) / safe
+        risks = closing / safe
+        approaching = closing > 0.0
+        slot, other = slot[approaching], other[approaching]
+        risks, distance, closing = risks[approaching], distance[approaching], closing[approaching]
+        # Sort by host, then risk (largest first), then id: the same order on every aircraft.
+        id_rank = np.argsort(np.argsort(np.asarray(ids, dtype=object)))
+        order = np.lexsort((id_rank[other], -risks, slot))
+        result = [[] for _ in hosts]
+        for k in order.tolist():
+            threats = result[slot[k]]
+            if len(threats) < self.max_participants:
+                threats.append(Threat(ids[other[k]], float(risks[k]), float(distance[k]),
+                                      float(closing[k])))
         return result
