@@ -1,6 +1,6 @@
-"""The real processes: `tools/fwca run --no-ca` starts world and recorder, flies, records.
+"""The real processes: world, one agent per aircraft, recorder, started by `tools/fwca run`.
 
-Judged on what the processes recorded: the MCAP file read without ROS.
+Judged on what the processes recorded: the MCAP file, read without ROS.
 """
 
 import json
@@ -15,14 +15,18 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import pytest
 
+from fwca_core.engine import Engine
+from fwca_core.paths import config_dir, scenarios_dir
+from fwca_core.recording import summarise
+from fwca_core.scenario import load_scenario
 from test_world import baseline_minima, PAPER_SCENARIOS
 
 CLI = [sys.executable, '-m', 'fwca_sim.cli']
 TRUTH_RATE = 50.0  # Hz, the world's default
 
 
-def fwca(args, env, timeout=180, check=True):
-    """Run one tools/fwca subcommand in-process-free (its own interpreter); return the result."""
+def fwca(args, env, timeout=300, check=True):
+    """Run one tools/fwca subcommand in its own interpreter; return the result."""
     result = subprocess.run(CLI + args, env=env, capture_output=True, text=True,
                             timeout=timeout)
     if check and result.returncode != 0:
@@ -30,79 +34,141 @@ def fwca(args, env, timeout=180, check=True):
     return result
 
 
+def engine_summary(name, **options):
+    """Return the in-process engine's summary fields that the graph must reproduce."""
+    scenario = load_scenario(scenarios_dir() / f'{name}.yaml', config_dir())
+    result = Engine(scenario, config_dir(), **options).run()
+    from fwca_core.summary import build_summary
+    return build_summary(scenario.name, scenario.safe_distance, result.ids, result.times,
+                         result.positions, duration=scenario.duration, wall_time=0.0,
+                         activations=result.activations, datalink=result.datalink)
+
+
+def comparable(summary):
+    """Return a summary without its wall time (the one field that depends on the machine)."""
+    return {k: v for k, v in summary.items() if k != 'wall_time'}
+
+
+def messages(path, topics=None):
+    """Yield (topic, decoded message) of a recording, in log order."""
+    with open(path, 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, _, message in reader.iter_decoded_messages(topics=topics):
+            yield channel.topic, message
+
+
 @pytest.fixture(scope='module')
-def head_on_run(tmp_path_factory, graph_env):
-    """One baseline run of the head-on scenario through the graph."""
-    out = tmp_path_factory.mktemp('head_on')
-    result = fwca(['run', 'head_on', '--no-ca', '--out', str(out)], graph_env)
-    return out, result
+def graph_runs(tmp_path_factory, graph_env):
+    """The paper's six scenarios flown through the graph in lockstep, with avoidance."""
+    runs = {}
+    for name in PAPER_SCENARIOS:
+        out = tmp_path_factory.mktemp(name)
+        result = fwca(['run', name, '--out', str(out)], graph_env)
+        runs[name] = (out, result)
+    return runs
 
 
-def test_run_writes_recording_and_summary_and_prints_table(head_on_run):
-    """Run writes run.mcap and summary.json and prints the pairwise table."""
-    out, result = head_on_run
+@pytest.mark.parametrize('name', PAPER_SCENARIOS)
+def test_graph_keeps_separation_and_equals_the_engine(graph_runs, name):
+    """Lockstep graph: separation kept, and the same summary as the in-process engine."""
+    out, result = graph_runs[name]
     summary = json.loads((out / 'summary.json').read_text())
-    assert summary['completed'] is True
-    assert summary['sim_time'] == 12.0
-    assert summary['aircraft'] == ['A', 'B']
-    assert summary['separation_kept'] is False
+    assert summary['completed'] and summary['separation_kept'], summary
+    assert summary['activations']
+    assert comparable(summary) == comparable(engine_summary(name))
     assert 'minimum distance between pairs' in result.stdout
-    assert f"{summary['pairs'][0]['min_distance']:.1f}" in result.stdout
 
 
-def test_recording_holds_every_truth_sample_in_the_map_frame(head_on_run):
-    """/<id>/truth is Odometry at 50 Hz, frame map, stamped with simulated time, none lost."""
-    out, _ = head_on_run
-    with open(out / 'run.mcap', 'rb') as stream:
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        header = reader.get_header()
-        assert header.profile == 'ros2'
-        stamps = {}
-        for schema, channel, _, message in reader.iter_decoded_messages(
-                topics=['/A/truth', '/B/truth']):
-            assert schema.name == 'nav_msgs/msg/Odometry'
-            assert schema.encoding == 'ros2msg' and channel.message_encoding == 'cdr'
-            assert 'MSG: geometry_msgs/PoseWithCovariance' in schema.data.decode()
-            assert message.header.frame_id == 'map'
-            stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-            stamps.setdefault(channel.topic, []).append(stamp)
-    expected = round(12.0 * TRUTH_RATE) + 1
-    for topic, values in stamps.items():
-        assert len(values) == expected, topic
-        assert values == sorted(values)
-        assert values[0] == 0.0 and values[-1] == pytest.approx(12.0)
+def test_every_aircraft_has_its_own_agent_process(graph_runs):
+    """One agent log per cooperative aircraft: each was its own process."""
+    out, _ = graph_runs['four_aircraft']
+    logs = sorted(p.name for p in out.glob('agent_*.log'))
+    assert logs == ['agent_A.log', 'agent_B.log', 'agent_C.log', 'agent_D.log']
+    info = json.loads((out / 'processes.json').read_text())
+    assert {f'agent_{i}' for i in 'ABCD'} <= set(info['cpu_seconds'])
 
 
-def test_recording_carries_the_custom_state_type(head_on_run):
-    """/<id>/state (fwca_msgs/AircraftState) decodes from its embedded schema alone."""
-    out, _ = head_on_run
-    with open(out / 'run.mcap', 'rb') as stream:
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        first = next(reader.iter_decoded_messages(topics=['/A/state']))[3]
-    assert first.id == 'A'
-    assert first.airspeed == pytest.approx(80.0, abs=0.01)
-    assert first.load_factor == pytest.approx(1.0, abs=0.01)
+def test_recording_loses_nothing(graph_runs):
+    """Every publisher's messages are all in the file.
+
+    Truth at 50 Hz with no gap, a TickDone from every agent for every tick, every datalink
+    sender's sequence numbers 1..n with n what it reported sending, every command it sent.
+    """
+    out, _ = graph_runs['four_aircraft']
+    path = out / 'run.mcap'
+    truth, ticks, done, datalink, commands = {}, [], {}, {}, {}
+    for topic, msg in messages(path):
+        if topic.endswith('/truth'):
+            assert msg.header.frame_id == 'map'
+            truth.setdefault(topic, []).append(msg.header.stamp.sec * 10 ** 9
+                                               + msg.header.stamp.nanosec)
+        elif topic == '/world/tick':
+            ticks.append(msg.tick)
+        elif topic == '/lockstep/done':
+            done.setdefault(msg.id, []).append(msg)
+        elif topic == '/datalink':
+            datalink.setdefault(msg.sender, []).append(msg.sequence)
+        elif topic.endswith('/command'):
+            commands[topic] = commands.get(topic, 0) + 1
+    expected = round(10.0 * TRUTH_RATE) + 1
+    for topic, stamps in truth.items():
+        assert len(stamps) == expected, topic
+        assert stamps == [round(k * 1e9 / TRUTH_RATE) for k in range(expected)], topic
+    assert ticks and ticks == sorted(set(ticks))
+    for agent_id, answers in done.items():
+        assert sorted(a.tick for a in answers) == ticks, agent_id
+        last = max(answers, key=lambda a: a.tick)
+        assert sorted(datalink[agent_id]) == list(range(1, last.datalink_sent + 1))
+        assert commands.get(f'/{agent_id}/command', 0) == last.commands_sent
+    assert set(done) == {'A', 'B', 'C', 'D'}
 
 
-def test_report_reproduces_the_summary_from_the_recording_alone(head_on_run, tmp_path,
+def test_recording_carries_the_graph_types(graph_runs):
+    """Custom and standard types decode from the embedded schemas alone."""
+    out, _ = graph_runs['head_on']
+    seen = {}
+    for topic, msg in messages(out / 'run.mcap', ['/A/state', '/datalink', '/world/tick',
+                                                  '/avoidance/decisions']):
+        seen.setdefault(topic, msg)
+    assert seen['/A/state'].airspeed == pytest.approx(80.0, abs=0.01)
+    assert len(seen['/datalink'].maneuvers) == 3
+    assert list(seen['/world/tick'].ids) == ['A', 'B']
+    decision = json.loads(seen['/avoidance/decisions'].data)
+    assert decision['scores']['combinations']
+
+
+def test_report_reproduces_the_summary_from_the_recording_alone(graph_runs, tmp_path,
                                                                 graph_env):
-    """Report RUN.mcap gives the same summary.json byte for byte."""
-    out, _ = head_on_run
+    """report RUN.mcap gives the same summary.json byte for byte."""
+    out, _ = graph_runs['crossing']
     fwca(['report', str(out / 'run.mcap'), '--out', str(tmp_path)], graph_env)
     assert (tmp_path / 'summary.json').read_bytes() == (out / 'summary.json').read_bytes()
 
 
-def test_graph_baseline_equals_the_in_process_world(tmp_path, graph_env):
-    """Every paper scenario through the graph: separation lost, same minima as in-process."""
+@pytest.mark.parametrize('name', ['head_on', 'four_aircraft'])
+def test_lossy_late_datalink_keeps_separation_through_the_graph(name, tmp_path, graph_env):
+    """--latency 0.1 --loss 0.2: separation kept, and the engine's outcome to the copy."""
+    fwca(['run', name, '--latency', '0.1', '--loss', '0.2', '--seed', '5', '--out',
+          str(tmp_path)], graph_env)
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    assert summary['separation_kept']
+    assert summary['datalink']['dropped_by_reason']['lost'] > 0
+    assert comparable(summary) == comparable(
+        engine_summary(name, latency=0.1, loss=0.2, seed=5))
+
+
+def test_baseline_through_the_graph_loses_separation(tmp_path, graph_env):
+    """--no-ca: no agents, the scenario's real conflict, the same minima as the world alone."""
     for name in PAPER_SCENARIOS:
         out = tmp_path / name
         fwca(['run', name, '--no-ca', '--out', str(out)], graph_env)
         summary = json.loads((out / 'summary.json').read_text())
+        assert summary['separation_kept'] is False and not summary['activations']
         _, expected = baseline_minima(name)
-        assert summary['separation_kept'] is False, name
         got = {(p['a'], p['b']): p['min_distance'] for p in summary['pairs']}
         for pair in expected:
             assert got[(pair['a'], pair['b'])] == pytest.approx(pair['min_distance'], abs=1e-3)
+        assert not list(out.glob('agent_*.log'))
 
 
 def test_bad_scenario_exits_2_before_any_process_starts(tmp_path, graph_env):
@@ -110,11 +176,14 @@ def test_bad_scenario_exits_2_before_any_process_starts(tmp_path, graph_env):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('name: x\nduration: -1\nsafe_distance: 60\naircraft: []\n')
     out = tmp_path / 'out'
-    result = fwca(['run', str(bad), '--no-ca', '--out', str(out)], graph_env, check=False)
+    result = fwca(['run', str(bad), '--out', str(out)], graph_env, check=False)
     assert result.returncode == 2
     assert f'{bad}: duration' in result.stderr
     assert 'Traceback' not in result.stderr
     assert not out.exists()
+    result = fwca(['run', 'head_on', '--loss', '1.5', '--out', str(out)], graph_env,
+                  check=False)
+    assert result.returncode == 2 and '--loss' in result.stderr and not out.exists()
 
 
 def _children(pid):
@@ -129,25 +198,86 @@ def _command_line(pid):
         return ''
 
 
-def test_a_dying_world_is_reported_and_nothing_outlives_the_run(tmp_path, graph_env):
-    """Killing the world mid-run: run says which process died, exits non-zero, leaves none."""
+def _alive(pid):
+    try:
+        return 'zombie' not in Path(f'/proc/{pid}/status').read_text()
+    except OSError:
+        return False
+
+
+def test_a_dying_agent_stops_the_run_cleanly(tmp_path, graph_env):
+    """Four agent processes; kill one mid-run: the run names it, exits 1, leaves no process.
+
+    The recording up to that moment is readable.
+    """
     out = tmp_path / 'killed'
-    cli = subprocess.Popen(CLI + ['run', 'eight_aircraft', '--no-ca', '--mode', 'realtime',
-                                  '--out', str(out)], env=graph_env, stdout=subprocess.PIPE,
+    cli = subprocess.Popen(CLI + ['run', 'four_aircraft', '--mode', 'realtime', '--out',
+                                  str(out)], env=graph_env, stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 30
-    world = None
-    while world is None and time.monotonic() < deadline:
+    deadline = time.monotonic() + 60
+    agents = []
+    while len(agents) < 4 and time.monotonic() < deadline:
         time.sleep(0.2)
-        world = next((p for p in _children(cli.pid) if 'fwca_sim/world' in _command_line(p)),
-                     None)
-    assert world is not None, 'the world process never started'
+        agents = [p for p in _children(cli.pid) if 'fwca_sim/agent' in _command_line(p)]
+    assert len(agents) == 4, 'four agent processes should run'
     children = _children(cli.pid)
+    # wait until the world is flying (its log says so), then a few seconds more
+    world_log = out / 'world.log'
+    while time.monotonic() < deadline and 'flying' not in (
+            world_log.read_text() if world_log.exists() else ''):
+        time.sleep(0.2)
     time.sleep(3.0)
-    os.kill(world, signal.SIGKILL)
-    _, stderr = cli.communicate(timeout=30)
+    victim = next(p for p in agents if 'id:=\'C\'' in _command_line(p))
+    os.kill(victim, signal.SIGKILL)
+    _, stderr = cli.communicate(timeout=60)
     assert cli.returncode == 1
-    assert 'the world process exited' in stderr
+    assert 'the agent_C process exited' in stderr
     time.sleep(0.5)
-    assert not [p for p in children if Path(f'/proc/{p}').exists()
-                and 'zombie' not in Path(f'/proc/{p}/status').read_text()]
+    assert not [p for p in children if _alive(p)]
+    partial = summarise(out / 'run.mcap')
+    assert partial['completed'] is False and 0.0 < partial['sim_time'] < 10.0
+
+
+def test_realtime_keeps_pace_and_reports_missed_deadlines(tmp_path, graph_env):
+    """--mode realtime: the world keeps wall-clock pace; a slow agent's misses are on a topic."""
+    out = tmp_path / 'slow'
+    fwca(['run', 'head_on', '--mode', 'realtime', '--agent-param', 'debug_tick_delay=0.12',
+          '--out', str(out)], graph_env)
+    info = json.loads((out / 'processes.json').read_text())
+    assert info['recording_span_s'] == pytest.approx(12.0, rel=0.1)
+    misses = [msg for _, msg in messages(out / 'run.mcap', ['/A/deadline_missed',
+                                                            '/B/deadline_missed'])]
+    assert misses and info['missed_deadlines'] == len(misses)
+    assert all(m.lateness > 0.0 and m.module for m in misses)
+
+
+def test_replay_republishes_the_recording(graph_runs, tmp_path, graph_env):
+    """replay RUN.mcap with a second recorder listening: the same messages arrive again."""
+    from fwca_sim import launcher
+    source, _ = graph_runs['head_on']
+    copy = tmp_path / 'copy.mcap'
+    topics = ['/clock:rosgraph_msgs/msg/Clock', '/A/truth:nav_msgs/msg/Odometry',
+              '/B/truth:nav_msgs/msg/Odometry', '/datalink:fwca_msgs/msg/DatalinkMessage']
+    env = dict(graph_env)
+    env['FWCA_EXECUTABLES'] = str(launcher.executables_dir())
+    recorder = subprocess.Popen(
+        [str(launcher.executables_dir() / 'recorder')] + launcher.ros_args(
+            {'output': str(copy), 'topics': topics, 'metadata': '{}'}), env=env,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        fwca(['replay', str(source / 'run.mcap'), '--rate', '4', '--wait-timeout', '4'],
+             graph_env)
+    finally:
+        recorder.send_signal(signal.SIGTERM)
+        recorder.wait(timeout=20)
+
+    def payloads(path):
+        found = {}
+        with open(path, 'rb') as stream:
+            for _, channel, message in make_reader(stream).iter_messages():
+                found.setdefault(channel.topic, []).append(bytes(message.data))
+        return found
+
+    original, replayed = payloads(source / 'run.mcap'), payloads(copy)
+    for topic in ('/clock', '/A/truth', '/B/truth', '/datalink'):
+        assert replayed[topic] == original[topic], topic

@@ -94,6 +94,9 @@ class AgentNode(Node):
         latency = self._declare('latency', -1.0, "datalink mean latency, s; -1: the scenario's")
         loss = self._declare('loss', -1.0, "datalink loss probability; -1: the scenario's")
         self.peers = self._declare('agent_count', 0, 'agents in the graph (lockstep start)')
+        self.debug_tick_delay = self._declare(
+            'debug_tick_delay', 0.0, 'test hook: extra wall s spent on every tick (to provoke '
+            'missed deadlines)')
         self.expected_recorders = self._declare(
             'wait_for_recorders', 0, 'start only when this many recorders hear every topic')
         self.scenario = load_scenario(scenario_file, config)
@@ -257,6 +260,8 @@ class AgentNode(Node):
 
     def _process(self, msg):
         started = time.monotonic()
+        if self.debug_tick_delay > 0.0:
+            time.sleep(self.debug_tick_delay)
         tick = int(msg.tick)
         now = self.schedule.time(tick)
         if self.clock_offset is None or started - now < self.clock_offset:

@@ -106,8 +106,8 @@ def command_run(options):
             'seed': -1 if options.seed is None else options.seed,
             'latency': -1.0 if options.latency is None else options.latency,
             'loss': -1.0 if options.loss is None else options.loss,
-            'agent_count': len(agents), 'wait_for_recorders': 1}, out, env,
-            namespace=f'/{aircraft_id}'))
+            'agent_count': len(agents), 'wait_for_recorders': 1, **_agent_params(options)},
+            out, env, namespace=f'/{aircraft_id}'))
     world = launcher.Process('world', 'world', {
         'scenario_file': str(scenario.source), 'config_dir': str(config_dir()),
         'real_time_factor': rate, 'wait_for_subscribers': 1, 'mode': world_mode,
@@ -151,6 +151,19 @@ def _report_processes(processes, summary, out, wall):
     (out / 'processes.json').write_text(json.dumps(info, indent=2) + '\n')
     shares = ', '.join(f'{k} {100 * v / sim:.1f} %' for k, v in cpu.items())
     print(f'fwca: CPU per simulated second: {shares}; missed deadlines: {missed}')
+
+
+def _agent_params(options):
+    """Return the --agent-param NAME=VALUE overrides as typed ROS parameters."""
+    params = {}
+    for item in options.agent_param or []:
+        name, _, text = item.partition('=')
+        try:
+            value = json.loads(text)
+        except ValueError:
+            value = text
+        params[name] = value
+    return params
 
 
 def _stop_all(processes):
@@ -239,6 +252,22 @@ def command_report(options):
     return 0
 
 
+def command_replay(options):
+    """Republish a recording onto live topics with its original timing."""
+    from . import launcher
+    from .replay import replay
+    path = Path(options.recording)
+    if not path.is_file():
+        print(f'fwca: {path}: no such recording', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not options.rate > 0.0:
+        print(f'fwca: --rate: must be > 0, got {options.rate}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    os.environ.update(launcher.graph_environment(options.domain_id))
+    replay(path, options.rate, options.wait_for_subscribers, options.wait_timeout)
+    return 0
+
+
 def command_world(options):
     """Start the world node by hand, as `ros2 run fwca_sim world` does."""
     from . import launcher
@@ -248,6 +277,23 @@ def command_world(options):
     args = [str(executable)] + launcher.ros_args({
         'scenario_file': str(scenario_path), 'config_dir': str(config_dir()),
         'real_time_factor': options.real_time_factor}) + options.ros_args
+    return subprocess.call(args, env=launcher.graph_environment(None))
+
+
+def command_agent(options):
+    """Start one agent node by hand, as `ros2 run fwca_sim agent` does."""
+    from . import launcher
+    scenario_path = resolve_scenario(options.scenario)
+    scenario = load_or_exit(scenario_path)
+    if options.id not in scenario.aircraft_ids:
+        print(f'{scenario_path}: aircraft: no aircraft {options.id!r} (--id); the scenario has '
+              f'{", ".join(scenario.aircraft_ids)}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    executable = launcher.executables_dir() / 'agent'
+    args = [str(executable)] + launcher.ros_args({
+        'id': options.id, 'scenario_file': str(scenario_path), 'config_dir': str(config_dir()),
+        'mode': options.mode, 'agent_count': options.agent_count}) + [
+        '-r', f'__ns:=/{options.id}'] + options.ros_args
     return subprocess.call(args, env=launcher.graph_environment(None))
 
 
@@ -292,6 +338,8 @@ def build_parser():
                      help='lockstep (default): time advances when every process has done its '
                      'work, so results do not depend on load; realtime: wall-clock pace, '
                      'missed deadlines reported')
+    run.add_argument('--agent-param', action='append', metavar='NAME=VALUE',
+                     help='set a ROS parameter of every agent (e.g. ud_a=0.5); repeatable')
     run.add_argument('--domain-id', type=int, default=None,
                      help="ROS_DOMAIN_ID for the run (default: the environment's)")
     run.set_defaults(handler=command_run)
@@ -309,6 +357,19 @@ def build_parser():
     report.add_argument('--out', metavar='DIR', help='output folder (default: beside RUN.mcap)')
     report.set_defaults(handler=command_report)
 
+    replay = commands.add_parser(
+        'replay', help='republish a recording onto live topics with its original timing',
+        description='Republish every topic of RUN.mcap (/clock included) with its original '
+        'timing, once each topic has a subscriber (or after 10 s).')
+    replay.add_argument('recording', metavar='RUN.mcap')
+    replay.add_argument('--rate', type=float, default=1.0, help='playback speed (default 1)')
+    replay.add_argument('--wait-for-subscribers', type=int, default=1, metavar='N',
+                        help='subscribers each topic waits for before the start (default 1)')
+    replay.add_argument('--wait-timeout', type=float, default=10.0, metavar='S',
+                        help='start anyway after this many s (default 10)')
+    replay.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID to use')
+    replay.set_defaults(handler=command_replay)
+
     world = commands.add_parser('world', help='start the world node alone',
                                 description='Start one world node, as `ros2 run fwca_sim world`.')
     world.add_argument('scenario', nargs='?', default=DEFAULT_SCENARIO)
@@ -317,6 +378,17 @@ def build_parser():
     world.add_argument('ros_args', nargs=argparse.REMAINDER,
                        help='extra arguments for the node (e.g. --ros-args -p step:=0.005)')
     world.set_defaults(handler=command_world)
+
+    agent = commands.add_parser('agent', help='start one agent node alone',
+                                description='Start one agent node, as `ros2 run fwca_sim agent`.')
+    agent.add_argument('--id', required=True, help='aircraft id the agent flies')
+    agent.add_argument('scenario', nargs='?', default=DEFAULT_SCENARIO)
+    agent.add_argument('--mode', choices=['lockstep', 'realtime'], default='realtime')
+    agent.add_argument('--agent-count', type=int, default=1,
+                       help='agents in the graph, waited for before the first tick')
+    agent.add_argument('ros_args', nargs=argparse.REMAINDER,
+                       help='extra arguments for the node (e.g. --ros-args -p seed:=3)')
+    agent.set_defaults(handler=command_agent)
 
     test = commands.add_parser('test', help='run the lint and the whole test suite',
                                description='ruff, then pytest on tests/ (what CI runs).')

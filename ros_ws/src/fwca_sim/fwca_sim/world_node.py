@@ -11,19 +11,24 @@ converts.
 """
 
 import dataclasses
+import json
 import sys
 import time
 
 from builtin_interfaces.msg import Time
 from fwca_msgs.msg import AircraftCommand, AircraftState, Tick, TickDone
-from nav_msgs.msg import Odometry
+from geometry_msgs.msg import PoseStamped, TransformStamped
+from nav_msgs.msg import Odometry, Path
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from scipy.spatial.distance import pdist
 from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 
 from fwca_core import dynamics as dyn
 from fwca_core.airframe import ConfigError
@@ -39,6 +44,8 @@ from .executors import make_executor
 
 # Reliable and unbounded so that the recorder loses nothing (PLATFORM.md: KEEP_LAST drops).
 # AircraftState's float64 fields from airspeed to thrust, as dynamics outputs
+TF_EVERY = 2  # /tf at every other truth sample (25 Hz)
+PATH_EVERY = 5  # a Path pose every 5th /tf (5 Hz), the whole Path republished then
 STATE_FIELDS = [dyn.Y_AIRSPEED, dyn.Y_ALPHA, dyn.Y_BETA, dyn.Y_LOAD_FACTOR, dyn.Y_BANK,
                 dyn.Y_PITCH, dyn.Y_HEADING, dyn.Y_FLIGHT_PATH, dyn.Y_ELEVATOR, dyn.Y_AILERON,
                 dyn.Y_RUDDER, dyn.Y_THROTTLE, dyn.Y_THRUST]
@@ -84,6 +91,18 @@ class WorldNode(Node):
         self.clock_pub = self.create_publisher(Clock, '/clock', RECORDED_QOS)
         self.status_pub = self.create_publisher(String, '/world/status', RECORDED_QOS)
         self.tick_pub = self.create_publisher(Tick, '/world/tick', RECORDED_QOS)
+        self.tf_pub = self.create_publisher(TFMessage, '/tf', RECORDED_QOS)
+        self.progress_pub = self.create_publisher(String, '/world/progress', RECORDED_QOS)
+        self.path_pubs = [self.create_publisher(Path, f'/{i}/path', RECORDED_QOS)
+                          for i in self.world.ids]
+        self.paths = [Path() for _ in self.world.ids]
+        for path in self.paths:
+            path.header.frame_id = 'map'
+        self.closest = (float('inf'), '', '', 0.0)  # distance m, a, b, t s
+        self.wall_start = None
+        self.samples = 0
+        self.pairs = [(i, j) for i in range(len(self.world.ids))
+                      for j in range(i + 1, len(self.world.ids))]
         self.create_subscription(TickDone, '/lockstep/done', self._on_done, RECORDED_QOS)
         self.truth_pubs, self.state_pubs = [], []
         self.commands_received = {}
@@ -151,7 +170,12 @@ class WorldNode(Node):
     def publish_sample(self):
         """Publish /clock and every aircraft's truth and state at the present simulated time."""
         truth = self.world.truth()
-        self.clock_pub.publish(Clock(clock=stamp_of(truth.time)))
+        stamp = stamp_of(truth.time)
+        self.clock_pub.publish(Clock(clock=stamp))
+        self.samples += 1
+        self.track_closest(truth)
+        if self.samples % TF_EVERY == 1 or TF_EVERY == 1:
+            self.publish_viewer_topics(truth, stamp, self.samples // TF_EVERY)
         states = self.world.states
         # Odometry's twist is in the child frame: body FLU (the dynamics' body axes are FRD).
         body_velocity = states[:, dyn.X_U:dyn.X_W + 1] * (1.0, -1.0, -1.0)
@@ -164,6 +188,51 @@ class WorldNode(Node):
                 truth.time, aircraft_id, truth.position[i], truth.velocity[i],
                 truth.orientation[i], truth.angular_velocity[i], outputs[i],
                 int(self.world.commands[i, dyn.C_MODE]), self.world.active_maneuver[i]))
+
+    def publish_viewer_topics(self, truth, stamp, samples):
+        """Publish /tf (map -> <id>/base_link) and, every few samples, each flown Path."""
+        message = TFMessage()
+        for i, aircraft_id in enumerate(self.world.ids):
+            transform = TransformStamped()
+            transform.header.stamp = stamp
+            transform.header.frame_id = 'map'
+            transform.child_frame_id = f'{aircraft_id}/base_link'
+            t = transform.transform
+            t.translation.x, t.translation.y, t.translation.z = map(float, truth.position[i])
+            (t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w) = map(
+                float, truth.orientation[i])
+            message.transforms.append(transform)
+            if samples % PATH_EVERY == 0:
+                pose = PoseStamped()
+                pose.header = transform.header
+                pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (
+                    t.translation.x, t.translation.y, t.translation.z)
+                pose.pose.orientation = t.rotation
+                self.paths[i].poses.append(pose)
+                self.paths[i].header.stamp = stamp
+                self.path_pubs[i].publish(self.paths[i])
+        self.tf_pub.publish(message)
+
+    def track_closest(self, truth):
+        """Keep the closest pair so far (for the progress lines)."""
+        if len(self.world.ids) < 2:
+            return
+        distances = pdist(truth.position)
+        k = int(np.argmin(distances))
+        if distances[k] < self.closest[0]:
+            i, j = self.pairs[k]
+            self.closest = (float(distances[k]), self.world.ids[i], self.world.ids[j],
+                            truth.time)
+
+    def publish_progress(self):
+        """Publish one JSON progress line on /world/progress (what tools/fwca run prints)."""
+        elapsed = time.monotonic() - self.wall_start
+        distance, a, b, when = self.closest
+        self.progress_pub.publish(String(data=json.dumps({
+            'sim_time': round(self.world.time, 3), 'duration': self.scenario.duration,
+            'real_time_factor': round(self.world.time / elapsed, 3) if elapsed > 0 else None,
+            'closest': {'a': a, 'b': b, 'distance': round(distance, 2), 't': round(when, 2)},
+            'safe_distance': self.scenario.safe_distance})))
 
     def publish_status(self, text):
         """Publish a one-line JSON status on /world/status."""
@@ -179,11 +248,14 @@ def run_world(node, executor):
         f'{node.scenario.duration} s simulated, {node.mode}, agents {node.agent_ids}')
     node.publish_status('{"event": "start", "sim_time": 0.0}')
     rate = node.real_time_factor if node.mode != 'lockstep' else 0.0
-    wall_start = time.monotonic()
+    wall_start = node.wall_start = time.monotonic()
+    progress_every = round(1.0 / node.world.step_size)
     while True:
         tick = node.world.steps_taken
         if tick % node.steps_per_sample == 0:
             node.publish_sample()
+        if tick % progress_every == 0 and tick:
+            node.publish_progress()
         if tick >= node.total_steps:
             break
         executor.spin_once(timeout_sec=0.0)  # commands that arrived

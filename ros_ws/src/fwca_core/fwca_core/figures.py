@@ -1,0 +1,480 @@
+"""Figures of a recorded run, as the paper shows each scenario: paths, top view, distances, table.
+
+`write_figures(mcap_path, out_dir)` reads a run's MCAP recording (either engine's; no ROS needed)
+and writes, headless (matplotlib's Agg renderer, no window):
+
+- `paths_3d`: every aircraft's 3D flight path (x east, y north, z altitude, m) with its start
+  point and its maneuvering points (activation, switch, recovery) marked;
+- `top_view`: the same paths seen from above (equal aspect), each activation or switch labelled
+  with the aircraft, the maneuver and the time;
+- `distance`: the distance of every pair over time (s, m), all pairs thin and grey and the closest
+  `HIGHLIGHTED_PAIRS` in colour, against the safe distance and MASD (DSD + the two wing spans);
+- `min_distance_table`: the pairwise minimum-distance matrix (as the paper's Tables 9 and 12),
+  cells below the safe distance highlighted; the same matrix goes to `min_distance_table.csv`.
+
+Minimum distances are those of summary.json (`fwca_core.summary.pairwise_minima` on the full
+tracks, linear between samples); only the drawn lines are subsampled.
+"""
+
+from dataclasses import dataclass
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+
+from . import paths
+from .recording import EVENTS_TOPIC, read_json_topic, read_metadata, read_truth
+from .summary import pairwise_minima
+
+FIGURE_SIZE = (10.0, 8.0)  # in
+DPI = 120  # dots per inch of the PNG files: 1200 x 960 pixels
+MAX_SAMPLES = 500  # drawn points per track at most (the tracks are subsampled to this)
+HIGHLIGHTED_PAIRS = 8  # the closest pairs drawn in colour in the distance figure
+DEFAULT_AIRFRAME = 'paper_uav'  # airframe assumed when the scenario file cannot be read
+FIGURE_NAMES = ('paths_3d', 'top_view', 'distance', 'min_distance_table')
+TABLE_CSV = 'min_distance_table.csv'
+SAFE_COLOUR = '#d62728'  # safe-distance line and cells below it
+MASD_COLOUR = '#ff7f0e'
+BELOW_SAFE_FILL = '#f7b6b6'
+BELOW_MASD_FILL = '#e06666'
+MANEUVER_KINDS = ('activation', 'switch')  # events that start a maneuver
+MARKERS = {'activation': '^', 'switch': 'D', 'recovery': 'X'}
+
+
+@dataclass(frozen=True)
+class RunData:
+    """What the figures show of one recorded run.
+
+    times: (T,) s; positions: (T, N, 3) ENU m; events: the avoidance events (dicts with t s,
+    id, kind, maneuver) in time order; pairs: summary.json's pair minima (a, b, min_distance m,
+    t s); safe_distance, dsd and masd: m (masd = dsd + 2 spans, of the aircraft type(s) flown);
+    avoidance: True, False or None (not recorded).
+    """
+
+    scenario: str
+    ids: list
+    times: np.ndarray
+    positions: np.ndarray
+    events: list
+    pairs: list
+    safe_distance: float
+    dsd: float
+    masd: float
+    avoidance: bool | None
+
+
+def _spans_and_dsd(metadata, ids, config_dir):
+    """Return ({id: wing span m}, dsd m) from the run's scenario file, or the defaults."""
+    from .airframe import airframe_path, ConfigError, load_airframe
+    from .algorithm_config import load_algorithm_config
+    config_dir = Path(config_dir) if config_dir is not None else paths.config_dir()
+    types = {i: DEFAULT_AIRFRAME for i in ids}
+    dsd = None
+    source = metadata.get('scenario_file')
+    if source and Path(source).is_file():
+        from .scenario import load_scenario
+        try:
+            scenario = load_scenario(source, config_dir)
+            types.update({spec.id: spec.type for spec in scenario.aircraft})
+            dsd = scenario.dsd
+        except ConfigError:
+            pass  # the file changed since the run: fall back on the defaults
+    if dsd is None:
+        dsd = load_algorithm_config(config_dir / 'algorithm.yaml').dsd_m
+    spans = {}
+    for name in set(types.values()):
+        spans[name] = load_airframe(airframe_path(config_dir, name)).wing_span
+    return {i: spans[types[i]] for i in ids}, float(dsd)
+
+
+def load_run(mcap_path, config_dir=None):
+    """Read a recording into RunData (metadata, true tracks, events, pair minima, MASD).
+
+    :param mcap_path: the run's run.mcap
+    :param config_dir: config/ folder with airframes/ and algorithm.yaml (default: the project's)
+    """
+    metadata = read_metadata(mcap_path)
+    tracks = read_truth(mcap_path, metadata.get('aircraft'))
+    events = sorted(read_json_topic(mcap_path, EVENTS_TOPIC), key=lambda e: (e['t'], e['id']))
+    spans, dsd = _spans_and_dsd(metadata, tracks.ids, config_dir)
+    avoidance = metadata.get('avoidance')
+    return RunData(
+        scenario=metadata.get('scenario', Path(mcap_path).stem), ids=list(tracks.ids),
+        times=tracks.times, positions=tracks.positions, events=events,
+        pairs=pairwise_minima(tracks.ids, tracks.times, tracks.positions),
+        safe_distance=float(metadata.get('safe_distance', 0.0)), dsd=dsd,
+        masd=dsd + 2.0 * max(spans.values()), avoidance=avoidance)
+
+
+def aircraft_colours(count):
+    """Return `count` distinct RGBA colours: tab10's, then tab20's light ones, then turbo's."""
+    from matplotlib import colormaps
+    if count <= 10:
+        return [colormaps['tab10'](k) for k in range(count)]
+    if count <= 20:
+        tab20 = colormaps['tab20']
+        order = list(range(0, 20, 2)) + list(range(1, 20, 2))  # the dark ones first
+        return [tab20(order[k]) for k in range(count)]
+    turbo = colormaps['turbo']
+    return [turbo(k / (count - 1)) for k in range(count)]
+
+
+def _new_figure():
+    """Return an empty FIGURE_SIZE Figure on an Agg canvas (no pyplot, no window)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=FIGURE_SIZE)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _stride(count, max_samples):
+    return max(1, math.ceil(count / max_samples))
+
+
+def _subsample(run, max_samples):
+    """Return (times s, positions m) with at most about max_samples instants, last one kept."""
+    keep = np.arange(0, len(run.times), _stride(len(run.times), max_samples))
+    if keep[-1] != len(run.times) - 1:
+        keep = np.append(keep, len(run.times) - 1)
+    return run.times[keep], run.positions[keep]
+
+
+def _position_at(run, index, t):
+    """Return aircraft `index`'s position at time t (s), linear between samples, m."""
+    return np.array([np.interp(t, run.times, run.positions[:, index, axis]) for axis in range(3)])
+
+
+def _title(run, what):
+    mode = {True: 'with avoidance', False: 'baseline, no avoidance'}.get(run.avoidance)
+    return f'{run.scenario}: {what}' + (f' ({mode})' if mode else '')
+
+
+def _event_points(run):
+    """Yield (event, aircraft index, position m) of every event of a recorded aircraft."""
+    index = {aircraft_id: k for k, aircraft_id in enumerate(run.ids)}
+    for event in run.events:
+        if event.get('id') in index and event.get('kind') in MARKERS:
+            k = index[event['id']]
+            yield event, k, _position_at(run, k, event['t'])
+
+
+def _marker_legend_handles(run):
+    """Return legend proxies for the start point and the event kinds present."""
+    from matplotlib.lines import Line2D
+    handles = [Line2D([], [], linestyle='none', marker='o', markersize=7, markerfacecolor='white',
+                      markeredgecolor='black', label='start')]
+    kinds = {e.get('kind') for e in run.events}
+    names = {'activation': 'activation (maneuver starts)', 'switch': 'switch (new maneuver)',
+             'recovery': 'recovery (maneuver ends)'}
+    for kind in ('activation', 'switch', 'recovery'):
+        if kind in kinds:
+            handles.append(Line2D([], [], linestyle='none', marker=MARKERS[kind], markersize=7,
+                                  markerfacecolor='white', markeredgecolor='black',
+                                  label=names[kind]))
+    return handles
+
+
+def _legend_columns(count):
+    return 1 if count <= 20 else 2
+
+
+def plot_paths_3d(run, max_samples=MAX_SAMPLES):
+    """Return the Figure of the 3D flight paths (x east, y north, z altitude, m)."""
+    fig = _new_figure()
+    ax = fig.add_subplot(projection='3d')
+    fig.subplots_adjust(left=0.0, right=0.8, bottom=0.04, top=0.93)
+    colours = aircraft_colours(len(run.ids))
+    _, positions = _subsample(run, max_samples)
+    for k, aircraft_id in enumerate(run.ids):
+        track = positions[:, k]
+        ax.plot(track[:, 0], track[:, 1], track[:, 2], color=colours[k], linewidth=1.4,
+                label=aircraft_id)
+        ax.scatter(*track[0], color=colours[k], marker='o', s=40, edgecolors='black',
+                   linewidths=0.8, depthshade=False)
+    for event, k, point in _event_points(run):
+        ax.scatter(*point, color=colours[k], marker=MARKERS[event['kind']], s=55,
+                   edgecolors='black', linewidths=0.8, depthshade=False, zorder=5)
+    ax.set_xlabel('x east (m)')
+    ax.set_ylabel('y north (m)')
+    ax.set_zlabel('z altitude (m)')
+    ax.set_title(_title(run, '3D flight paths'))
+    aircraft_handles, _ = ax.get_legend_handles_labels()
+    fig.legend(handles=aircraft_handles + _marker_legend_handles(run), loc='center right',
+               title='aircraft', fontsize=9, ncols=_legend_columns(len(run.ids)))
+    return fig
+
+
+def _place_labels(fig, ax, labels):
+    """Annotate each (text, (x, y) data m, colour) near its point, avoiding overlaps.
+
+    Candidate offsets ring the point at growing distances; the first whose text box overlaps no
+    box placed before and stays inside the axes wins (else the least overlapping one). Far
+    offsets get a leader line to the point.
+    """
+    from matplotlib.transforms import Bbox
+    renderer = fig.canvas.get_renderer()
+    ax.apply_aspect()
+    axes_box = ax.get_window_extent(renderer)
+    scale = fig.dpi / 72.0  # display pixels per point
+    directions = [(1, 1), (1, -1), (-1, 1), (-1, -1), (1, 0), (-1, 0), (0, 1), (0, -1)]
+    radii = [10, 24, 40, 60, 85, 115, 150, 190]
+    placed = []
+    for text, (x, y), colour in labels:
+        anchor = ax.transData.transform((x, y))
+        probe = ax.text(0, 0, text, fontsize=8, transform=None)
+        extent = probe.get_window_extent(renderer)
+        probe.remove()
+        width, height = extent.width + 6 * scale, extent.height + 4 * scale
+        best, best_cost = None, math.inf
+        for radius in radii:
+            for dx, dy in directions:
+                ox, oy = dx * radius * scale, dy * radius * scale * 0.8
+                left = anchor[0] + ox - (width if dx < 0 else 0 if dx > 0 else width / 2)
+                bottom = anchor[1] + oy - (height if dy < 0 else 0 if dy > 0 else height / 2)
+                box = Bbox.from_bounds(left, bottom, width, height)
+                overlap = sum(_overlap_area(box, other) for other in placed)
+                outside = width * height - _overlap_area(box, axes_box)
+                cost = overlap + 4.0 * outside + 0.01 * radius
+                if cost < best_cost:
+                    best, best_cost = (box, ox, oy, dx, dy, radius), cost
+            if best_cost < 0.01 * radii[-1] + 1.0:
+                break
+        box, ox, oy, dx, dy, radius = best
+        placed.append(box)
+        ha = 'left' if dx > 0 else 'right' if dx < 0 else 'center'
+        va = 'bottom' if dy > 0 else 'top' if dy < 0 else 'center'
+        arrow = dict(arrowstyle='-', color=colour, linewidth=0.8) if radius > 10 else None
+        ax.annotate(text, xy=(x, y), xytext=(ox / scale, oy / scale), textcoords='offset points',
+                    ha=ha, va=va, fontsize=8, color='black', arrowprops=arrow, zorder=6,
+                    bbox=dict(boxstyle='round,pad=0.2', facecolor='white', edgecolor=colour,
+                              linewidth=0.8, alpha=0.85))
+
+
+def _overlap_area(a, b):
+    width = min(a.x1, b.x1) - max(a.x0, b.x0)
+    height = min(a.y1, b.y1) - max(a.y0, b.y0)
+    return width * height if width > 0 and height > 0 else 0.0
+
+
+def plot_top_view(run, max_samples=MAX_SAMPLES):
+    """Return the Figure of the top view (x east, y north, m; equal aspect), maneuvers labelled."""
+    fig = _new_figure()
+    ax = fig.add_axes((0.09, 0.08, 0.70, 0.85))
+    colours = aircraft_colours(len(run.ids))
+    _, positions = _subsample(run, max_samples)
+    for k, aircraft_id in enumerate(run.ids):
+        track = positions[:, k]
+        ax.plot(track[:, 0], track[:, 1], color=colours[k], linewidth=1.4, label=aircraft_id)
+        ax.plot(*track[0, :2], color=colours[k], marker='o', markersize=7,
+                markeredgecolor='black', markeredgewidth=0.8, linestyle='none')
+    labels = []
+    for event, k, point in _event_points(run):
+        ax.plot(*point[:2], color=colours[k], marker=MARKERS[event['kind']], markersize=8,
+                markeredgecolor='black', markeredgewidth=0.8, linestyle='none', zorder=5)
+        if event['kind'] in MANEUVER_KINDS:
+            labels.append((f"{event['id']}: {event['maneuver']} @{event['t']:.1f} s",
+                           point[:2], colours[k]))
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.margins(0.06)
+    ax.grid(True, linewidth=0.4, alpha=0.5)
+    ax.set_xlabel('x east (m)')
+    ax.set_ylabel('y north (m)')
+    ax.set_title(_title(run, 'top view'))
+    aircraft_handles, _ = ax.get_legend_handles_labels()
+    fig.legend(handles=aircraft_handles + _marker_legend_handles(run), loc='center right',
+               title='aircraft', fontsize=9, ncols=_legend_columns(len(run.ids)))
+    _place_labels(fig, ax, labels)
+    return fig
+
+
+def pair_distances(run):
+    """Return (labels 'A-B', (T, P) distances m) of every pair, in summary.json's pair order."""
+    labels, columns = [], []
+    for i, j in itertools.combinations(range(len(run.ids)), 2):
+        labels.append(f'{run.ids[i]}-{run.ids[j]}')
+        columns.append(np.linalg.norm(run.positions[:, j] - run.positions[:, i], axis=1))
+    return labels, np.stack(columns, axis=1)
+
+
+def plot_distance(run, max_samples=MAX_SAMPLES, highlighted=HIGHLIGHTED_PAIRS):
+    """Return the Figure of every pair's distance over time against the safe distance and MASD.
+
+    Two panels share the time axis: the whole range above, and below a zoom on the band that
+    matters (up to 3 safe distances). All pairs are thin grey lines; the `highlighted` closest
+    pairs (by minimum distance) are coloured, with their minimum marked and given in the legend.
+    """
+    from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
+    fig = _new_figure()
+    grid = fig.add_gridspec(2, 1, height_ratios=(1, 2), left=0.08, right=0.76, bottom=0.08,
+                            top=0.93, hspace=0.12)
+    overview = fig.add_subplot(grid[0])
+    zoom = fig.add_subplot(grid[1], sharex=overview)
+    labels, distances = pair_distances(run)
+    order = sorted(range(len(run.pairs)), key=lambda p: run.pairs[p]['min_distance'])
+    chosen = order[:highlighted]
+    step = _stride(len(run.times), max_samples)
+    times = run.times[::step]
+    others = [p for p in range(len(labels)) if p not in chosen]
+    colours = aircraft_colours(max(len(chosen), 1)) if len(chosen) > 1 else ['#1f77b4']
+    top = float(np.max(distances)) * 1.04
+    zoom_top = max(3.0 * run.safe_distance, 1.4 * run.pairs[chosen[-1]]['min_distance'],
+                   1.5 * run.masd)
+    handles = []
+    for ax in (overview, zoom):
+        if others:
+            segments = [np.column_stack([times, distances[::step, p]]) for p in others]
+            ax.add_collection(LineCollection(segments, colors='0.6', linewidths=0.6,
+                                             alpha=0.7, zorder=1))
+        for rank, p in enumerate(chosen):
+            pair = run.pairs[p]
+            line, = ax.plot(run.times, distances[:, p], color=colours[rank], linewidth=1.6,
+                            zorder=3, label=f"{labels[p]}: {pair['min_distance']:.1f} m at "
+                            f"{pair['t']:.1f} s")
+            ax.plot(pair['t'], pair['min_distance'], marker='o', markersize=5,
+                    color=colours[rank], markeredgecolor='black', zorder=4)
+            if ax is zoom:
+                handles.append(line)
+        ax.axhline(run.safe_distance, color=SAFE_COLOUR, linestyle='--', linewidth=1.4,
+                   zorder=2)
+        ax.axhline(run.masd, color=MASD_COLOUR, linestyle=':', linewidth=1.6, zorder=2)
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+        ax.set_ylabel('distance (m)')
+    overview.set_ylim(0.0, top)
+    overview.set_xlim(run.times[0], run.times[-1])
+    zoom.set_ylim(0.0, zoom_top)
+    overview.tick_params(labelbottom=False)
+    zoom.set_xlabel('time (s)')
+    overview.set_title(_title(run, 'distance between pairs'))
+    zoom.text(0.995, 0.02, 'zoom on the safe band', transform=zoom.transAxes, ha='right',
+              va='bottom', fontsize=8, color='0.3')
+    for value, colour, name in ((run.safe_distance, SAFE_COLOUR, 'safe distance'),
+                                (run.masd, MASD_COLOUR, 'MASD')):
+        above = value >= max(run.safe_distance, run.masd)
+        zoom.annotate(f'{name} {value:.1f} m', xy=(0.005, value), xycoords=('axes fraction',
+                      'data'), xytext=(0, 3 if above else -3), textcoords='offset points',
+                      ha='left', va='bottom' if above else 'top', fontsize=9, color=colour,
+                      fontweight='bold')
+    handles += [
+        Line2D([], [], color=SAFE_COLOUR, linestyle='--', linewidth=1.4,
+               label=f'safe distance {run.safe_distance:.1f} m'),
+        Line2D([], [], color=MASD_COLOUR, linestyle=':', linewidth=1.6,
+               label=f'MASD {run.masd:.1f} m (DSD {run.dsd:.1f} m + 2 spans)')]
+    if others:
+        handles.append(Line2D([], [], color='0.6', linewidth=0.6,
+                              label=f'other pairs ({len(others)})'))
+    title = (f'closest {len(chosen)} of {len(labels)} pairs' if others else 'pair')
+    fig.legend(handles=handles, loc='center right', fontsize=8, title=f'{title}: minimum',
+               title_fontsize=9)
+    return fig
+
+
+def distance_matrix(run):
+    """Return the (N, N) pairwise minimum-distance matrix, m, with NaN on the diagonal."""
+    index = {aircraft_id: k for k, aircraft_id in enumerate(run.ids)}
+    matrix = np.full((len(run.ids), len(run.ids)), np.nan)
+    for pair in run.pairs:
+        i, j = index[pair['a']], index[pair['b']]
+        matrix[i, j] = matrix[j, i] = pair['min_distance']
+    return matrix
+
+
+def plot_min_distance_table(run):
+    """Return the Figure of the pairwise minimum-distance table (m, 1 decimal).
+
+    Ids head the rows and columns; cells below the safe distance are filled light red, below MASD
+    dark red; the diagonal shows '-'.
+    """
+    fig = _new_figure()
+    ax = fig.add_axes((0.04, 0.1, 0.92, 0.8))
+    ax.axis('off')
+    matrix = distance_matrix(run)
+    count = len(run.ids)
+    cells, fills = [], []
+    for i in range(count):
+        row, row_fill = [], []
+        for j in range(count):
+            value = matrix[i, j]
+            row.append('-' if i == j else f'{value:.1f}')
+            if i == j:
+                row_fill.append('#eeeeee')
+            elif value < run.masd:
+                row_fill.append(BELOW_MASD_FILL)
+            elif value < run.safe_distance:
+                row_fill.append(BELOW_SAFE_FILL)
+            else:
+                row_fill.append('white')
+        cells.append(row)
+        fills.append(row_fill)
+    fontsize = 13 if count <= 4 else 11 if count <= 8 else 9 if count <= 12 else 7.5
+    height = min(0.9 / (count + 1), 0.09)
+    table = ax.table(cellText=cells, cellColours=fills, rowLabels=run.ids, colLabels=run.ids,
+                     rowColours=['#dde6f0'] * count, colColours=['#dde6f0'] * count,
+                     cellLoc='center', loc='center')
+    table.auto_set_font_size(False)
+    table.set_fontsize(fontsize)
+    for cell in table.get_celld().values():
+        cell.set_height(height)
+        cell.set_linewidth(0.5)
+    for (row, col), cell in table.get_celld().items():
+        if row == 0 or col == -1:
+            cell.get_text().set_fontweight('bold')
+    ax.set_title(_title(run, 'minimum distance between pairs (m)'), fontsize=13)
+    closest = min(run.pairs, key=lambda p: p['min_distance'])
+    below = sum(p['min_distance'] < run.safe_distance for p in run.pairs)
+    fig.text(0.5, 0.04, f"safe distance {run.safe_distance:.1f} m, MASD {run.masd:.1f} m; "
+             f"light red: below the safe distance, dark red: below MASD ({below} of "
+             f"{len(run.pairs)} pairs below the safe distance); closest {closest['a']}-"
+             f"{closest['b']} {closest['min_distance']:.1f} m at {closest['t']:.1f} s",
+             ha='center', fontsize=9, wrap=True)
+    return fig
+
+
+def write_table_csv(run, path):
+    """Write the minimum-distance matrix as CSV: header `id,<ids>`, m to 0.001, diagonal empty."""
+    matrix = distance_matrix(run)
+    lines = [','.join(['id'] + run.ids)]
+    for i, aircraft_id in enumerate(run.ids):
+        values = ['' if i == j else f'{matrix[i, j]:.3f}' for j in range(len(run.ids))]
+        lines.append(','.join([aircraft_id] + values))
+    Path(path).write_text('\n'.join(lines) + '\n')
+
+
+def write_figures(mcap_path, out_dir, formats=('png', 'svg'), dpi=DPI, max_samples=MAX_SAMPLES,
+                  config_dir=None):
+    """Write the run's figures and the minimum-distance CSV; return the paths written.
+
+    :param mcap_path: a run.mcap of either engine
+    :param out_dir: folder for `<figure>.<format>` (FIGURE_NAMES) and `min_distance_table.csv`;
+        created if missing
+    :param formats: image formats, each one file per figure (png, svg, pdf...)
+    :param dpi: dots per inch of raster formats (the figures are 10 x 8 in)
+    :param max_samples: drawn points per track at most (minimum distances use every sample)
+    :param config_dir: config/ folder for the airframes and algorithm.yaml (MASD); default the
+        project's
+    """
+    import matplotlib
+    run = load_run(mcap_path, config_dir)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    style = {'svg.fonttype': 'none', 'savefig.dpi': dpi, 'figure.dpi': dpi,
+             'svg.hashsalt': 'fwca', 'path.simplify': True}
+    with matplotlib.rc_context(style):
+        builders = {'paths_3d': lambda: plot_paths_3d(run, max_samples),
+                    'top_view': lambda: plot_top_view(run, max_samples),
+                    'distance': lambda: plot_distance(run, max_samples),
+                    'min_distance_table': lambda: plot_min_distance_table(run)}
+        for name in FIGURE_NAMES:
+            fig = builders[name]()
+            for extension in formats:
+                path = out_dir / f'{name}.{extension}'
+                fig.savefig(path, format=extension, dpi=dpi,
+                            metadata={'Date': None} if extension == 'svg' else None)
+                written.append(path)
+    csv_path = out_dir / TABLE_CSV
+    write_table_csv(run, csv_path)
+    written.append(csv_path)
+    return written
