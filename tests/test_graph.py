@@ -59,7 +59,7 @@ def messages(path, topics=None):
 
 @pytest.fixture(scope='module')
 def graph_runs(tmp_path_factory, graph_env):
-    """The paper's six scenarios flown through the graph in lockstep, with avoidance."""
+    """Fly the paper's six scenarios through the graph in lockstep, with avoidance."""
     runs = {}
     for name in PAPER_SCENARIOS:
         out = tmp_path_factory.mktemp(name)
@@ -139,7 +139,7 @@ def test_recording_carries_the_graph_types(graph_runs):
 
 def test_report_reproduces_the_summary_from_the_recording_alone(graph_runs, tmp_path,
                                                                 graph_env):
-    """report RUN.mcap gives the same summary.json byte for byte."""
+    """Report on RUN.mcap: the same summary.json byte for byte."""
     out, _ = graph_runs['crossing']
     fwca(['report', str(out / 'run.mcap'), '--out', str(tmp_path)], graph_env)
     assert (tmp_path / 'summary.json').read_bytes() == (out / 'summary.json').read_bytes()
@@ -227,7 +227,7 @@ def test_a_dying_agent_stops_the_run_cleanly(tmp_path, graph_env):
             world_log.read_text() if world_log.exists() else ''):
         time.sleep(0.2)
     time.sleep(3.0)
-    victim = next(p for p in agents if 'id:=\'C\'' in _command_line(p))
+    victim = next(p for p in agents if "id:='C'" in _command_line(p))
     os.kill(victim, signal.SIGKILL)
     _, stderr = cli.communicate(timeout=60)
     assert cli.returncode == 1
@@ -252,7 +252,7 @@ def test_realtime_keeps_pace_and_reports_missed_deadlines(tmp_path, graph_env):
 
 
 def test_replay_republishes_the_recording(graph_runs, tmp_path, graph_env):
-    """replay RUN.mcap with a second recorder listening: the same messages arrive again."""
+    """Replay RUN.mcap with a second recorder listening: the same messages arrive again."""
     from fwca_sim import launcher
     source, _ = graph_runs['head_on']
     copy = tmp_path / 'copy.mcap'
@@ -281,3 +281,49 @@ def test_replay_republishes_the_recording(graph_runs, tmp_path, graph_env):
     original, replayed = payloads(source / 'run.mcap'), payloads(copy)
     for topic in ('/clock', '/A/truth', '/B/truth', '/datalink'):
         assert replayed[topic] == original[topic], topic
+
+
+def test_viewer_topics_show_the_cones_the_agents_predicted(graph_runs):
+    """Markers: three trajectories per aircraft at the predicted points, cones of radius UD.
+
+    Checked against what the same agent sent on the datalink at the same instant (the core's
+    prediction), and /tf and /<id>/path carry the ENU map frame.
+    """
+    from fwca_core.prediction import uncertainty_radius
+    out, _ = graph_runs['head_on']
+    sent, markers, tf, paths = {}, [], [], []
+    for topic, msg in messages(out / 'run.mcap'):
+        stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec) if hasattr(msg, 'header') \
+            else None
+        if topic == '/datalink':
+            sent[(msg.sender, stamp)] = msg
+        elif topic == '/A/markers' and msg.markers:
+            markers.append(msg)
+        elif topic == '/tf':
+            tf.append(msg)
+        elif topic == '/A/path':
+            paths.append(msg)
+    assert markers and tf and paths
+    checked = 0
+    for array in markers:
+        stamp = (array.markers[0].header.stamp.sec, array.markers[0].header.stamp.nanosec)
+        message = sent[('A', stamp)]
+        lines = [m for m in array.markers if m.ns == 'A/trajectory']
+        assert [m.text for m in lines] == list(message.maneuvers)
+        for k, line in enumerate(lines):
+            points = [(p.x, p.y, p.z) for p in line.points]
+            expected = [tuple(message.positions[(k * 50 + j) * 3:(k * 50 + j) * 3 + 3])
+                        for j in range(50)]
+            assert points == pytest.approx(expected)
+        for sphere in (m for m in array.markers if m.ns == 'A/cone'):
+            k, j = divmod(sphere.id, 100)
+            assert sphere.scale.x == pytest.approx(
+                2.0 * uncertainty_radius(0.1 * (j + 1), 0.425, 1.19))
+            p = message.positions[(k * 50 + j) * 3:(k * 50 + j) * 3 + 3]
+            assert (sphere.pose.position.x, sphere.pose.position.y,
+                    sphere.pose.position.z) == pytest.approx(tuple(p))
+        checked += 1
+    assert checked >= 10
+    assert all(t.header.frame_id == 'map' for m in tf for t in m.transforms)
+    assert {t.child_frame_id for t in tf[0].transforms} == {'A/base_link', 'B/base_link'}
+    assert len(paths[-1].poses) > 10 and paths[-1].header.frame_id == 'map'

@@ -148,7 +148,7 @@ def _position_at(run, index, t):
 
 def _title(run, what):
     mode = {True: 'with avoidance', False: 'baseline, no avoidance'}.get(run.avoidance)
-    return f'{run.scenario}: {what}' + (f' ({mode})' if mode else '')
+    return f'{run.scenario}' + (f' ({mode})' if mode else '') + f': {what}'
 
 
 def _event_points(run):
@@ -183,8 +183,7 @@ def _legend_columns(count):
 def plot_paths_3d(run, max_samples=MAX_SAMPLES):
     """Return the Figure of the 3D flight paths (x east, y north, z altitude, m)."""
     fig = _new_figure()
-    ax = fig.add_subplot(projection='3d')
-    fig.subplots_adjust(left=0.0, right=0.8, bottom=0.04, top=0.93)
+    ax = fig.add_axes((0.0, 0.02, 0.74, 0.9), projection='3d')
     colours = aircraft_colours(len(run.ids))
     _, positions = _subsample(run, max_samples)
     for k, aircraft_id in enumerate(run.ids):
@@ -196,9 +195,10 @@ def plot_paths_3d(run, max_samples=MAX_SAMPLES):
     for event, k, point in _event_points(run):
         ax.scatter(*point, color=colours[k], marker=MARKERS[event['kind']], s=55,
                    edgecolors='black', linewidths=0.8, depthshade=False, zorder=5)
-    ax.set_xlabel('x east (m)')
-    ax.set_ylabel('y north (m)')
-    ax.set_zlabel('z altitude (m)')
+    _set_3d_spans(ax, positions)
+    ax.set_xlabel('x east (m)', labelpad=8)
+    ax.set_ylabel('y north (m)', labelpad=8)
+    ax.set_zlabel('z altitude (m)', labelpad=10)
     ax.set_title(_title(run, '3D flight paths'))
     aircraft_handles, _ = ax.get_legend_handles_labels()
     fig.legend(handles=aircraft_handles + _marker_legend_handles(run), loc='center right',
@@ -206,21 +206,42 @@ def plot_paths_3d(run, max_samples=MAX_SAMPLES):
     return fig
 
 
-def _place_labels(fig, ax, labels):
+MIN_HORIZONTAL_SHARE = 0.25  # each horizontal axis of the 3D view spans at least this share...
+MIN_HORIZONTAL_SPAN = 100.0  # m ... and this much
+MIN_VERTICAL_SPAN = 50.0  # m: the altitude axis spans at least this
+
+
+def _set_3d_spans(ax, positions):
+    """Widen axes whose data barely vary, so a straight track does not fill 1e-13 m."""
+    low = positions.reshape(-1, 3).min(axis=0)
+    high = positions.reshape(-1, 3).max(axis=0)
+    horizontal = max(high[0] - low[0], high[1] - low[1])
+    least = [max(MIN_HORIZONTAL_SHARE * horizontal, MIN_HORIZONTAL_SPAN)] * 2
+    least.append(MIN_VERTICAL_SPAN)
+    setters = (ax.set_xlim3d, ax.set_ylim3d, ax.set_zlim3d)
+    for axis, setter in enumerate(setters):
+        span = max(high[axis] - low[axis], least[axis]) * 1.05
+        middle = 0.5 * (high[axis] + low[axis])
+        setter(middle - span / 2.0, middle + span / 2.0)
+
+
+def _place_labels(fig, ax, labels, obstacles=()):
     """Annotate each (text, (x, y) data m, colour) near its point, avoiding overlaps.
 
     Candidate offsets ring the point at growing distances; the first whose text box overlaps no
-    box placed before and stays inside the axes wins (else the least overlapping one). Far
-    offsets get a leader line to the point.
+    box placed before and no marker (`obstacles`, (x, y) data m) and stays inside the axes wins
+    (else the least overlapping one). Offset labels get a leader line to their point.
     """
     from matplotlib.transforms import Bbox
     renderer = fig.canvas.get_renderer()
     ax.apply_aspect()
     axes_box = ax.get_window_extent(renderer)
     scale = fig.dpi / 72.0  # display pixels per point
+    marker = 5.0 * scale
+    placed = [Bbox.from_bounds(px - marker, py - marker, 2 * marker, 2 * marker)
+              for px, py in (ax.transData.transform(point) for point in obstacles)]
     directions = [(1, 1), (1, -1), (-1, 1), (-1, -1), (1, 0), (-1, 0), (0, 1), (0, -1)]
-    radii = [10, 24, 40, 60, 85, 115, 150, 190]
-    placed = []
+    radii = [8, 20, 34, 50, 70, 95, 125, 160, 200]
     for text, (x, y), colour in labels:
         anchor = ax.transData.transform((x, y))
         probe = ax.text(0, 0, text, fontsize=8, transform=None)
@@ -230,7 +251,7 @@ def _place_labels(fig, ax, labels):
         best, best_cost = None, math.inf
         for radius in radii:
             for dx, dy in directions:
-                ox, oy = dx * radius * scale, dy * radius * scale * 0.8
+                ox, oy = dx * radius * scale, dy * radius * scale * 0.7
                 left = anchor[0] + ox - (width if dx < 0 else 0 if dx > 0 else width / 2)
                 bottom = anchor[1] + oy - (height if dy < 0 else 0 if dy > 0 else height / 2)
                 box = Bbox.from_bounds(left, bottom, width, height)
@@ -239,17 +260,18 @@ def _place_labels(fig, ax, labels):
                 cost = overlap + 4.0 * outside + 0.01 * radius
                 if cost < best_cost:
                     best, best_cost = (box, ox, oy, dx, dy, radius), cost
-            if best_cost < 0.01 * radii[-1] + 1.0:
+            if best_cost <= 0.01 * radii[-1]:
                 break
         box, ox, oy, dx, dy, radius = best
         placed.append(box)
         ha = 'left' if dx > 0 else 'right' if dx < 0 else 'center'
         va = 'bottom' if dy > 0 else 'top' if dy < 0 else 'center'
-        arrow = dict(arrowstyle='-', color=colour, linewidth=0.8) if radius > 10 else None
+        arrow = dict(arrowstyle='-', color=colour, linewidth=0.9, shrinkA=0, shrinkB=4)
         ax.annotate(text, xy=(x, y), xytext=(ox / scale, oy / scale), textcoords='offset points',
-                    ha=ha, va=va, fontsize=8, color='black', arrowprops=arrow, zorder=6,
+                    ha=ha, va=va, fontsize=8, color='black', zorder=6,
+                    arrowprops=arrow if radius > radii[0] else None,
                     bbox=dict(boxstyle='round,pad=0.2', facecolor='white', edgecolor=colour,
-                              linewidth=0.8, alpha=0.85))
+                              linewidth=0.9, alpha=0.85))
 
 
 def _overlap_area(a, b):
@@ -258,35 +280,106 @@ def _overlap_area(a, b):
     return width * height if width > 0 and height > 0 else 0.0
 
 
-def plot_top_view(run, max_samples=MAX_SAMPLES):
-    """Return the Figure of the top view (x east, y north, m; equal aspect), maneuvers labelled."""
-    fig = _new_figure()
-    ax = fig.add_axes((0.09, 0.08, 0.70, 0.85))
-    colours = aircraft_colours(len(run.ids))
-    _, positions = _subsample(run, max_samples)
+ZOOM_FACTOR = 4.0  # the top view adds a zoom panel when the maneuvers span under 1/4 of it
+ZOOM_PADDING = 60.0  # m, at least, around the maneuvering points in the zoom panel
+
+
+def _zoom_region(positions, points):
+    """Return (x0, x1, y0, y1) m around the maneuvering points, or None if no zoom is needed."""
+    if not points:
+        return None
+    xy = np.array([point[:2] for _, _, point in points])
+    low, high = xy.min(axis=0), xy.max(axis=0)
+    pad = np.maximum(0.3 * (high - low), ZOOM_PADDING)
+    low, high = low - pad, high + pad
+    extent = positions[:, :, :2].reshape(-1, 2)
+    full = extent.max(axis=0) - extent.min(axis=0)
+    if max(full) < ZOOM_FACTOR * max(high - low):
+        return None
+    return float(low[0]), float(high[0]), float(low[1]), float(high[1])
+
+
+def _draw_top_tracks(ax, run, positions, points, colours, marker_scale=1.0):
+    """Draw the tracks, start points and event markers of the top view on `ax`."""
     for k, aircraft_id in enumerate(run.ids):
         track = positions[:, k]
         ax.plot(track[:, 0], track[:, 1], color=colours[k], linewidth=1.4, label=aircraft_id)
-        ax.plot(*track[0, :2], color=colours[k], marker='o', markersize=7,
+        ax.plot(*track[0, :2], color=colours[k], marker='o', markersize=7 * marker_scale,
                 markeredgecolor='black', markeredgewidth=0.8, linestyle='none')
-    labels = []
-    for event, k, point in _event_points(run):
-        ax.plot(*point[:2], color=colours[k], marker=MARKERS[event['kind']], markersize=8,
-                markeredgecolor='black', markeredgewidth=0.8, linestyle='none', zorder=5)
-        if event['kind'] in MANEUVER_KINDS:
-            labels.append((f"{event['id']}: {event['maneuver']} @{event['t']:.1f} s",
-                           point[:2], colours[k]))
-    ax.set_aspect('equal', adjustable='datalim')
-    ax.margins(0.06)
+    for event, k, point in points:
+        size = (8 if event['kind'] in MANEUVER_KINDS else 6) * marker_scale
+        ax.plot(*point[:2], color=colours[k], marker=MARKERS[event['kind']], markersize=size,
+                markeredgecolor='black', markeredgewidth=0.7, linestyle='none', zorder=5)
     ax.grid(True, linewidth=0.4, alpha=0.5)
     ax.set_xlabel('x east (m)')
     ax.set_ylabel('y north (m)')
-    ax.set_title(_title(run, 'top view'))
-    aircraft_handles, _ = ax.get_legend_handles_labels()
+
+
+def plot_top_view(run, max_samples=MAX_SAMPLES):
+    """Return the Figure of the top view (x east, y north, m; equal aspect), maneuvers labelled.
+
+    Each activation and switch is labelled `<id>: <maneuver> @<t> s` beside its point. When the
+    maneuvering points gather in a small part of the flight (less than 1/ZOOM_FACTOR of its
+    extent), the whole flight is drawn on the left and a zoom on them, labelled, on the right.
+    """
+    from matplotlib.patches import Rectangle
+    from matplotlib.ticker import MaxNLocator
+    fig = _new_figure()
+    colours = aircraft_colours(len(run.ids))
+    _, positions = _subsample(run, max_samples)
+    points = list(_event_points(run))
+    region = _zoom_region(positions, points)
+    bottom, height = 0.08, 0.84
+    if region is None:
+        whole = fig.add_axes((0.09, bottom, 0.67, height))
+        labelled = whole
+    else:
+        extent = positions[:, :, :2].reshape(-1, 2)
+        span = np.maximum(extent.max(axis=0) - extent.min(axis=0), 1.0)
+        width_in = float(np.clip(FIGURE_SIZE[1] * height * span[0] / span[1], 1.8, 3.4))
+        left_width = width_in / FIGURE_SIZE[0]
+        whole = fig.add_axes((0.08, bottom, left_width, height))
+        zoom_left = 0.08 + left_width + 0.08
+        labelled = fig.add_axes((zoom_left, bottom, 0.76 - zoom_left, height))
+        whole.xaxis.set_major_locator(MaxNLocator(4))
+    _draw_top_tracks(whole, run, positions, points, colours,
+                     marker_scale=1.0 if region is None else 0.7)
+    whole.set_aspect('equal', adjustable='datalim')
+    whole.margins(0.06)
+    if region is not None:
+        x0, x1, y0, y1 = region
+        whole.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor='black',
+                                  linestyle='--', linewidth=0.9, zorder=6))
+        whole.set_title('whole flight', fontsize=10)
+        _draw_top_tracks(labelled, run, positions, points, colours)
+        _set_equal_limits(fig, labelled, region)
+        labelled.set_title('zoom on the maneuvers (dashed box)', fontsize=10)
+    fig.suptitle(_title(run, 'top view'), y=0.975, fontsize=12)
+    aircraft_handles, _ = whole.get_legend_handles_labels()
     fig.legend(handles=aircraft_handles + _marker_legend_handles(run), loc='center right',
                title='aircraft', fontsize=9, ncols=_legend_columns(len(run.ids)))
-    _place_labels(fig, ax, labels)
+    labels = [(f"{event['id']}: {event['maneuver']} @{event['t']:.1f} s", point[:2], colours[k])
+              for event, k, point in points if event['kind'] in MANEUVER_KINDS]
+    obstacles = [point[:2] for _, _, point in points] + list(positions[0, :, :2])
+    _place_labels(fig, labelled, labels, obstacles)
     return fig
+
+
+def _set_equal_limits(fig, ax, region):
+    """Show at least `region` (x0, x1, y0, y1, m) on `ax` at equal aspect, filling its box."""
+    x0, x1, y0, y1 = region
+    box = ax.get_position()
+    box_ratio = (box.width * fig.get_figwidth()) / (box.height * fig.get_figheight())
+    width, height = x1 - x0, y1 - y0
+    if width / height < box_ratio:
+        grow = (height * box_ratio - width) / 2.0
+        x0, x1 = x0 - grow, x1 + grow
+    else:
+        grow = (width / box_ratio - height) / 2.0
+        y0, y1 = y0 - grow, y1 + grow
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect('equal', adjustable='box')
 
 
 def pair_distances(run):
@@ -408,27 +501,29 @@ def plot_min_distance_table(run):
                 row_fill.append('white')
         cells.append(row)
         fills.append(row_fill)
+    header = '#dde6f0'
+    cells = [[aircraft_id] + row for aircraft_id, row in zip(run.ids, cells)]
+    fills = [[header] + row for row in fills]
     fontsize = 13 if count <= 4 else 11 if count <= 8 else 9 if count <= 12 else 7.5
-    height = min(0.9 / (count + 1), 0.09)
-    table = ax.table(cellText=cells, cellColours=fills, rowLabels=run.ids, colLabels=run.ids,
-                     rowColours=['#dde6f0'] * count, colColours=['#dde6f0'] * count,
-                     cellLoc='center', loc='center')
+    width = min(1.0 / (count + 1), 0.12) * (count + 1)  # axes fraction: cells at most 12 %
+    height = min(1.0 / (count + 1), 0.1) * (count + 1)
+    table = ax.table(cellText=cells, cellColours=fills, colLabels=[''] + list(run.ids),
+                     colColours=[header] * (count + 1), cellLoc='center',
+                     bbox=((1.0 - width) / 2.0, (1.0 - height) / 2.0, width, height))
     table.auto_set_font_size(False)
     table.set_fontsize(fontsize)
-    for cell in table.get_celld().values():
-        cell.set_height(height)
-        cell.set_linewidth(0.5)
     for (row, col), cell in table.get_celld().items():
-        if row == 0 or col == -1:
+        cell.set_linewidth(0.5)
+        if row == 0 or col == 0:
             cell.get_text().set_fontweight('bold')
-    ax.set_title(_title(run, 'minimum distance between pairs (m)'), fontsize=13)
+    ax.set_title(_title(run, 'minimum distance between pairs, m'), fontsize=13)
     closest = min(run.pairs, key=lambda p: p['min_distance'])
     below = sum(p['min_distance'] < run.safe_distance for p in run.pairs)
-    fig.text(0.5, 0.04, f"safe distance {run.safe_distance:.1f} m, MASD {run.masd:.1f} m; "
-             f"light red: below the safe distance, dark red: below MASD ({below} of "
-             f"{len(run.pairs)} pairs below the safe distance); closest {closest['a']}-"
+    fig.text(0.5, 0.035, f"safe distance {run.safe_distance:.1f} m, MASD {run.masd:.1f} m; "
+             f"light red: below the safe distance, dark red: below MASD\n{below} of "
+             f"{len(run.pairs)} pairs below the safe distance; closest {closest['a']}-"
              f"{closest['b']} {closest['min_distance']:.1f} m at {closest['t']:.1f} s",
-             ha='center', fontsize=9, wrap=True)
+             ha='center', va='bottom', fontsize=10, linespacing=1.5)
     return fig
 
 

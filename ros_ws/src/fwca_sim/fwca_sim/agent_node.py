@@ -27,6 +27,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
 
 from fwca_core import dynamics as dyn
 from fwca_core.agent import Agent
@@ -52,8 +53,10 @@ from .convert import (
     trajectory_message,
 )
 from .executors import make_executor
+from .markers import agent_markers
 from .world_node import stamp_of
 
+MARKERS_EVERY = 2  # cones for viewers with every other prediction (5 Hz)
 LOSSLESS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 SCALAR_PARAMETERS = {  # AlgorithmConfig field: description
@@ -136,6 +139,7 @@ class AgentNode(Node):
         self.commands_sent = 0
         self.datalink_sent = 0
         self.finished = False
+        self.final_counts = {}
         self.clock_offset = None  # realtime: wall time minus simulated time, s
         self.deliveries = []
         self.command_pub = self.create_publisher(AircraftCommand, f'/{self.aircraft_id}/command',
@@ -148,6 +152,8 @@ class AgentNode(Node):
             String, f'/{self.aircraft_id}{DATALINK_STATS_SUFFIX}', LOSSLESS)
         self.receipts_pub = self.create_publisher(
             String, f'/{self.aircraft_id}/datalink/deliveries', LOSSLESS)
+        self.markers_pub = self.create_publisher(MarkerArray, f'/{self.aircraft_id}/markers',
+                                                 LOSSLESS)
         self.deadline_pub = self.create_publisher(
             MissedDeadline, f'/{self.aircraft_id}/deadline_missed', LOSSLESS)
         self.create_subscription(Tick, '/world/tick', self.pending.append, LOSSLESS)
@@ -235,8 +241,32 @@ class AgentNode(Node):
         self.unheard = waiting
 
     def _on_status(self, msg):
-        if '"finished"' in msg.data:
+        try:
+            status = json.loads(msg.data)
+        except ValueError:
+            return
+        if status.get('event') == 'finished':
+            self.final_counts = status.get('datalink_published', {})
             self.finished = True
+
+    def close_books(self, executor, timeout=5.0):
+        """At the end: hear every message sent before the end, then publish the counts.
+
+        A message sent at the last tick is heard at no later tick; in-process it is counted when
+        sent, so it is counted here too, once everything the world says was sent has arrived.
+        """
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and any(
+                self.contiguous.get(sender, 0) < count
+                for sender, count in self.final_counts.items() if sender != self.aircraft_id):
+            executor.spin_once(timeout_sec=0.02)
+        if self.own_positions:
+            self._hear_due(self.schedule.time(max(self.own_positions)))
+        # The in-process engine hands over copies at every step up to the last one.
+        last_tick = round(self.scenario.duration / self.schedule.step) - 1
+        for message in self.receiver.deliver(last_tick):
+            self.agent.receive(message)
+        self.publish_stats()
 
     # ---- one tick ----------------------------------------------------------------------------
     def ready(self):
@@ -286,6 +316,11 @@ class AgentNode(Node):
         for _, message in outgoing:
             self.datalink_pub.publish(datalink_message(message, stamp))
             self.datalink_sent += 1
+            if self.datalink_sent % MARKERS_EVERY == 1 or MARKERS_EVERY == 1:
+                markers = agent_markers(self.agent, snapshot.true_positions[self.index],
+                                        self.scenario.safe_distance, stamp)
+                if markers is not None:
+                    self.markers_pub.publish(markers)
         self._publish_log()
         if self.mode == 'lockstep':
             self.done_pub.publish(TickDone(id=self.aircraft_id, tick=tick,
@@ -325,7 +360,7 @@ class AgentNode(Node):
         """
         recorder = self.expected_recorders
         logs = (self.events_pub, self.decisions_pub, self.stats_pub, self.receipts_pub,
-                self.deadline_pub)
+                self.deadline_pub, self.markers_pub)
         return (self.count_publishers('/datalink') >= self.peers
                 and self.datalink_pub.get_subscription_count() >= self.peers + recorder
                 and self.command_pub.get_subscription_count() >= 1 + recorder
@@ -355,7 +390,7 @@ def main(args=None):
                 executor.spin_once(timeout_sec=0.05)
                 continue
             node.process(tick)
-        node.publish_stats()
+        node.close_books(executor)
         node.get_logger().info(
             f'{node.ticks_processed} ticks, {node.tick_cpu:.3f} s CPU on them, '
             f'{time.process_time():.3f} s CPU in all; slowest tick {node.slowest[1]}: '

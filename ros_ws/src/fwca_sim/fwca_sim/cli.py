@@ -77,6 +77,7 @@ def run_metadata(scenario, options):
 def command_run(options):
     """Fly a scenario through the ROS 2 graph: world, one agent per aircraft, recorder."""
     from . import launcher
+    from .monitor import Monitor
     scenario = load_or_exit(resolve_scenario(options.scenario))
     _check_overrides(options)
     out = _output_dir(options, scenario)
@@ -113,6 +114,7 @@ def command_run(options):
         'real_time_factor': rate, 'wait_for_subscribers': 1, 'mode': world_mode,
         'agents': agents or ['']}, out, env)
     processes.append(world)
+    monitor = Monitor(env.get('ROS_DOMAIN_ID')).start()
     try:
         died = launcher.wait_any(processes, lambda: all(p.poll() is not None
                                                         for p in processes))
@@ -130,6 +132,8 @@ def command_run(options):
         _stop_all(processes)
         print('fwca: interrupted; every process stopped', file=sys.stderr)
         return 130
+    finally:
+        monitor.stop()
     summary = _summarise(mcap_path, out)
     wall = time.monotonic() - wall_start
     _report_processes(processes, summary, out, wall)

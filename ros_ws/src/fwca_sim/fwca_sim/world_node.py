@@ -274,9 +274,12 @@ def run_world(node, executor):
             ahead = node.world.time / rate - (time.monotonic() - wall_start)
             if ahead > 0.0:
                 time.sleep(ahead)
-    node.publish_status(f'{{"event": "finished", "sim_time": {node.world.time:.6f}, '
-                        f'"wall_time": {time.monotonic() - wall_start:.3f}, '
-                        f'"commands_dropped": {node.commands_dropped}}}')
+    node.publish_status(json.dumps({
+        'event': 'finished', 'sim_time': round(node.world.time, 6),
+        'wall_time': round(time.monotonic() - wall_start, 3),
+        'commands_dropped': node.commands_dropped,
+        # what every agent must have heard before it closes its books
+        'datalink_published': node.datalink_published()}))
     # Give reliable delivery a moment to finish before the participant goes away.
     end = time.monotonic() + 0.5
     while time.monotonic() < end:
