@@ -244,7 +244,9 @@ def test_realtime_keeps_pace_and_reports_missed_deadlines(tmp_path, graph_env):
     fwca(['run', 'head_on', '--mode', 'realtime', '--agent-param', 'debug_tick_delay=0.12',
           '--out', str(out)], graph_env)
     info = json.loads((out / 'processes.json').read_text())
-    assert info['recording_span_s'] == pytest.approx(12.0, rel=0.1)
+    status = [json.loads(msg.data) for _, msg in messages(out / 'run.mcap', ['/world/status'])]
+    finished = next(s for s in status if s['event'] == 'finished')
+    assert finished['wall_time'] == pytest.approx(12.0, rel=0.1)  # the world kept pace
     misses = [msg for _, msg in messages(out / 'run.mcap', ['/A/deadline_missed',
                                                             '/B/deadline_missed'])]
     assert misses and info['missed_deadlines'] == len(misses)
@@ -311,10 +313,8 @@ def test_viewer_topics_show_the_cones_the_agents_predicted(graph_runs):
         lines = [m for m in array.markers if m.ns == 'A/trajectory']
         assert [m.text for m in lines] == list(message.maneuvers)
         for k, line in enumerate(lines):
-            points = [(p.x, p.y, p.z) for p in line.points]
-            expected = [tuple(message.positions[(k * 50 + j) * 3:(k * 50 + j) * 3 + 3])
-                        for j in range(50)]
-            assert points == pytest.approx(expected)
+            points = [c for p in line.points for c in (p.x, p.y, p.z)]
+            assert points == pytest.approx(list(message.positions[k * 150:(k + 1) * 150]))
         for sphere in (m for m in array.markers if m.ns == 'A/cone'):
             k, j = divmod(sphere.id, 100)
             assert sphere.scale.x == pytest.approx(

@@ -266,7 +266,8 @@ def _place_labels(fig, ax, labels, obstacles=()):
         placed.append(box)
         ha = 'left' if dx > 0 else 'right' if dx < 0 else 'center'
         va = 'bottom' if dy > 0 else 'top' if dy < 0 else 'center'
-        arrow = dict(arrowstyle='-', color=colour, linewidth=0.9, shrinkA=0, shrinkB=4)
+        arrow = dict(arrowstyle='-', color=colour, linewidth=0.9, linestyle=(0, (2, 2)),
+                     shrinkA=0, shrinkB=4)
         ax.annotate(text, xy=(x, y), xytext=(ox / scale, oy / scale), textcoords='offset points',
                     ha=ha, va=va, fontsize=8, color='black', zorder=6,
                     arrowprops=arrow if radius > radii[0] else None,
@@ -538,7 +539,7 @@ def write_table_csv(run, path):
 
 
 def write_figures(mcap_path, out_dir, formats=('png', 'svg'), dpi=DPI, max_samples=MAX_SAMPLES,
-                  config_dir=None):
+                  config_dir=None, names=FIGURE_NAMES):
     """Write the run's figures and the minimum-distance CSV; return the paths written.
 
     :param mcap_path: a run.mcap of either engine
@@ -549,6 +550,7 @@ def write_figures(mcap_path, out_dir, formats=('png', 'svg'), dpi=DPI, max_sampl
     :param max_samples: drawn points per track at most (minimum distances use every sample)
     :param config_dir: config/ folder for the airframes and algorithm.yaml (MASD); default the
         project's
+    :param names: which of FIGURE_NAMES to draw (the CSV is always written)
     """
     import matplotlib
     run = load_run(mcap_path, config_dir)
@@ -562,7 +564,10 @@ def write_figures(mcap_path, out_dir, formats=('png', 'svg'), dpi=DPI, max_sampl
                     'top_view': lambda: plot_top_view(run, max_samples),
                     'distance': lambda: plot_distance(run, max_samples),
                     'min_distance_table': lambda: plot_min_distance_table(run)}
-        for name in FIGURE_NAMES:
+        unknown = sorted(set(names) - set(builders))
+        if unknown:
+            raise ValueError(f'unknown figure(s) {unknown}; known: {list(FIGURE_NAMES)}')
+        for name in names:
             fig = builders[name]()
             for extension in formats:
                 path = out_dir / f'{name}.{extension}'

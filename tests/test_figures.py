@@ -1,0 +1,131 @@
+"""The figures of a recorded run (fwca_core.figures): files, pixel sizes, content, CSV matrix."""
+
+import csv
+import os
+
+from matplotlib.image import imread
+import numpy as np
+import pytest
+
+from fwca_core import figures
+from fwca_core.engine import Engine
+from fwca_core.paths import config_dir, project_root, scenarios_dir
+from fwca_core.recording import summarise
+from fwca_core.runfiles import write_recording
+from fwca_core.scenario import load_scenario, scenario_from_dict
+from fwca_core.swarm import dense_swarm
+
+FORMATS = ('png', 'svg')
+EXPECTED_SHAPE = (round(figures.FIGURE_SIZE[1] * figures.DPI),
+                  round(figures.FIGURE_SIZE[0] * figures.DPI))  # PNG rows, columns
+
+
+def _record(scenario, path, avoidance=True):
+    """Fly a scenario in the engine and write its run.mcap as `tools/fwca sim` does."""
+    result = Engine(scenario, config_dir(), avoidance=avoidance).run()
+    metadata = {'scenario': scenario.name, 'scenario_file': str(scenario.source),
+                'aircraft': list(scenario.aircraft_ids), 'duration': scenario.duration,
+                'safe_distance': scenario.safe_distance, 'avoidance': avoidance,
+                'mode': 'in-process', 'engine': 'in-process'}
+    with pytest.MonkeyPatch.context() as patch:
+        # The writer finds the message schemas under AMENT_PREFIX_PATH (tools/fwca sets it).
+        prefixes = [os.environ.get('AMENT_PREFIX_PATH', ''),
+                    str(project_root() / 'ros_ws' / 'install'), str(project_root() / '.venv')]
+        patch.setenv('AMENT_PREFIX_PATH', os.pathsep.join(p for p in prefixes if p))
+        write_recording(result, metadata, path)
+    return path
+
+
+@pytest.fixture(scope='module')
+def eight(tmp_path_factory):
+    """Fly eight_aircraft with avoidance; return (recording, figures folder, files written)."""
+    folder = tmp_path_factory.mktemp('eight_aircraft')
+    scenario = load_scenario(scenarios_dir() / 'eight_aircraft.yaml', config_dir())
+    recording = _record(scenario, folder / 'run.mcap')
+    written = figures.write_figures(recording, folder / 'figures')
+    return recording, folder / 'figures', written
+
+
+@pytest.fixture(scope='module')
+def eight_summary(eight):
+    """Return summarise() of the eight-aircraft recording."""
+    return summarise(eight[0])
+
+
+@pytest.fixture(scope='module')
+def swarm16(tmp_path_factory):
+    """Fly a 16-aircraft dense swarm; return (recording, figures folder, files written)."""
+    folder = tmp_path_factory.mktemp('swarm16')
+    scenario = scenario_from_dict(dense_swarm(16, seed=1), 'swarm16', config_dir())
+    recording = _record(scenario, folder / 'run.mcap')
+    written = figures.write_figures(recording, folder / 'figures')
+    return recording, folder / 'figures', written
+
+
+def _check_images(folder, written):
+    expected = {folder / f'{name}.{extension}' for name in figures.FIGURE_NAMES
+                for extension in FORMATS}
+    assert expected | {folder / figures.TABLE_CSV} == set(written)
+    for path in sorted(expected):
+        assert path.is_file() and path.stat().st_size > 1000, path
+    for name in figures.FIGURE_NAMES:
+        image = imread(folder / f'{name}.png')
+        assert image.shape[:2] == EXPECTED_SHAPE, name
+        assert float(np.var(image[..., :3])) > 0.0, f'{name}.png is blank'
+        svg = (folder / f'{name}.svg').read_text()
+        assert svg.lstrip().startswith('<?xml') and '</svg>' in svg, name
+
+
+def _read_matrix(path):
+    with open(path, newline='') as stream:
+        rows = list(csv.reader(stream))
+    ids = rows[0][1:]
+    matrix = np.array([[float(v) if v else np.nan for v in row[1:]] for row in rows[1:]])
+    return rows[0][0], [row[0] for row in rows[1:]], ids, matrix
+
+
+def test_every_figure_is_written_as_png_and_svg(eight):
+    """Four figures, PNG and SVG each, the PNGs 10 x 8 in at DPI, none of them blank."""
+    _, folder, written = eight
+    _check_images(folder, written)
+
+
+def test_csv_matrix_is_symmetric_and_matches_the_summary(eight, eight_summary):
+    """The CSV matrix: ids on both axes, symmetric, empty diagonal, summarise()'s minima."""
+    _, folder, _ = eight
+    corner, row_ids, column_ids, matrix = _read_matrix(folder / figures.TABLE_CSV)
+    summary = eight_summary
+    assert corner == 'id'
+    assert row_ids == column_ids == summary['aircraft'] == list('ABCDEFGH')
+    assert np.all(np.isnan(np.diag(matrix)))
+    off = ~np.eye(len(row_ids), dtype=bool)
+    assert np.array_equal(matrix[off], matrix.T[off])
+    index = {aircraft_id: k for k, aircraft_id in enumerate(row_ids)}
+    for pair in summary['pairs']:
+        value = matrix[index[pair['a']], index[pair['b']]]
+        assert value == pytest.approx(pair['min_distance'], abs=0.1), pair
+
+
+def test_run_data_carries_safe_distance_masd_and_events(eight, eight_summary):
+    """MASD is the scenario's DSD (1.2 m) + two paper_uav spans; events are the activations."""
+    recording, _, _ = eight
+    run = figures.load_run(recording)
+    assert run.safe_distance == 42.0
+    assert run.masd == pytest.approx(1.2 + 2 * 10.4)
+    assert run.avoidance is True
+    kinds = {event['kind'] for event in run.events}
+    assert 'activation' in kinds
+    activations = [e for e in run.events if e['kind'] in figures.MANEUVER_KINDS]
+    assert len(activations) == len(eight_summary['activations'])
+
+
+def test_sixteen_aircraft_render_every_figure(swarm16):
+    """A 16-aircraft swarm (120 pairs) renders all figures; MASD falls back to the defaults."""
+    recording, folder, written = swarm16
+    _check_images(folder, written)
+    _, row_ids, _, matrix = _read_matrix(folder / figures.TABLE_CSV)
+    assert len(row_ids) == 16 and matrix.shape == (16, 16)
+    run = figures.load_run(recording)
+    assert len(run.pairs) == 120
+    assert run.masd == pytest.approx(19.2 + 2 * 10.4)  # no scenario file: algorithm.yaml's dsd
+    assert len(set(figures.aircraft_colours(16))) == 16
