@@ -179,7 +179,7 @@ def _summarise_partial(mcap_path, out):
     """Summarise what the recording holds after a failed run, if it is readable."""
     from fwca_core.recording import RecordingError
     try:
-        _summarise(mcap_path, out)
+        _summarise(mcap_path, out, figures=False)
         print(f'fwca: the recording up to the failure is {mcap_path}', file=sys.stderr)
     except RecordingError as error:
         print(f'fwca: no usable recording: {error}', file=sys.stderr)
@@ -208,12 +208,16 @@ def _output_dir(options, scenario):
     return out.resolve()
 
 
-def _summarise(mcap_path, out):
+def _summarise(mcap_path, out, figures=True):
     from fwca_core.recording import summarise
     from fwca_core.summary import format_table, write_summary
     summary = summarise(mcap_path)
     write_summary(summary, out / 'summary.json')
     print(format_table(summary))
+    if figures:
+        from fwca_core.figures import write_figures
+        paths = write_figures(mcap_path, out, config_dir=config_dir())
+        print(f'fwca: figures {", ".join(sorted({p.stem for p in paths}))} in {out}')
     return summary
 
 
