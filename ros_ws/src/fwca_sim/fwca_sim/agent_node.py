@@ -42,6 +42,7 @@ from fwca_core.recording import DATALINK_STATS_SUFFIX, DECISIONS_TOPIC, EVENTS_T
 from fwca_core.scenario import load_scenario
 from fwca_core.schedule import Schedule, surveillance_positions
 from fwca_core.threats import ThreatManager
+from fwca_core.warmup import warm_up
 from fwca_core.world import World
 
 from .convert import (
@@ -121,6 +122,7 @@ class AgentNode(Node):
         self.agent = Agent(self.aircraft_id, world.params[self.index], self.algorithm, dsd,
                            world.cruise_speed[self.index], world.wing_spans[self.index],
                            self.algorithm.message_max_age_s)
+        warm_up(world.params[self.index])
         self.schedule = Schedule(self.algorithm)
         cooperative = [s.id for s in self.scenario.aircraft if s.cooperative]
         self.receiver = Receiver(self.aircraft_id, channel, cooperative, self.schedule,

@@ -1,0 +1,34 @@
+"""Load every compiled (numba) function before the first tick needs it.
+
+numba loads a function's cached machine code at its first call: tens of milliseconds each. In
+realtime mode an agent's first conflict would pay that inside a 0.1 s deadline; calling each
+function once at start-up moves the cost to where nobody waits.
+"""
+
+import numpy as np
+
+from . import dynamics as dyn
+from .evaluation import pad_matrix
+from .flight import AutopilotCommand, command_row, trim
+
+
+def warm_up(params):
+    """Call each compiled function once with a trimmed aircraft of these airframe parameters."""
+    state, command = trim(params, [0.0, 0.0, 1000.0], 0.0, 80.0)
+    dyn.step_rk4(state[None].copy(), command[None], params[None], 0.1, 1)
+    dyn.outputs(state[None], command[None], params[None])
+    command_row(AutopilotCommand(mode='maneuver', bank_increment=0.5, load_factor=None), state,
+                params, speed=80.0)
+    track = np.zeros((2, 3, 3))
+    pad_matrix(track, 0.0, track, 0.0, np.array([0.1, 0.2]), 0.425, 1.19, 0.1)
+
+
+def main():
+    """Compile (or load) every numba function once, filling numba's on-disk cache."""
+    from .airframe import airframe_path, load_airframe
+    from .paths import config_dir
+    warm_up(load_airframe(airframe_path(config_dir(), 'paper_uav')).vector)
+
+
+if __name__ == '__main__':
+    main()
