@@ -57,7 +57,12 @@ from .executors import make_executor
 from .markers import agent_markers
 from .world_node import stamp_of
 
-MARKERS_EVERY = 2  # cones for viewers with every other prediction (5 Hz)
+MARKERS_EVERY = 5  # cones for viewers with every fifth prediction (2 Hz)
+# Viewer markers must never hold up a module: a reliable KEEP_ALL writer blocks (up to 100 ms)
+# when its reader lags; KEEP_LAST with a deep queue drops the oldest unacknowledged array instead.
+VIEWER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
 LOSSLESS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 SCALAR_PARAMETERS = {  # AlgorithmConfig field: description
@@ -155,7 +160,7 @@ class AgentNode(Node):
         self.receipts_pub = self.create_publisher(
             String, f'/{self.aircraft_id}/datalink/deliveries', LOSSLESS)
         self.markers_pub = self.create_publisher(MarkerArray, f'/{self.aircraft_id}/markers',
-                                                 LOSSLESS)
+                                                 VIEWER_QOS)
         self.deadline_pub = self.create_publisher(
             MissedDeadline, f'/{self.aircraft_id}/deadline_missed', LOSSLESS)
         self.create_subscription(Tick, '/world/tick', self.pending.append, LOSSLESS)
@@ -165,7 +170,8 @@ class AgentNode(Node):
         self.events_published = 0
         self.decisions_published = 0
         self.tick_cpu = 0.0  # s of CPU spent working on ticks
-        self.slowest = (0.0, 0)  # (wall s, tick) of the slowest tick
+        self.slowest = (0.0, 0, '')  # (wall s, tick, where the time went) of the slowest tick
+        self.last_marks = []
         self.ticks_processed = 0
 
     def _declare(self, name, default, description):
@@ -288,7 +294,12 @@ class AgentNode(Node):
         self._process(msg)
         self.tick_cpu += time.process_time() - cpu_started
         self.ticks_processed += 1
-        self.slowest = max(self.slowest, (time.monotonic() - wall_started, int(msg.tick)))
+        took = time.monotonic() - wall_started
+        if took > self.slowest[0]:
+            marks = self.last_marks
+            self.slowest = (took, int(msg.tick), ', '.join(
+                f'{name} {1e3 * (t - marks[k][1]):.1f} ms'
+                for k, (name, t) in enumerate(marks[1:])))
 
     def _process(self, msg):
         started = time.monotonic()
@@ -302,28 +313,37 @@ class AgentNode(Node):
         self.own_positions[tick] = snapshot.true_positions[self.index].copy()
         for old in [t for t in self.own_positions if t < tick - 500]:
             del self.own_positions[old]  # 5 s back is older than any message kept
+        marks = [('start', time.monotonic())]
         self._hear_due(now)
         for message in self.receiver.deliver(tick):
             self.agent.receive(message)
+        marks.append(('datalink in', time.monotonic()))
         snapshot.positions = surveillance_positions(snapshot.positions, snapshot.ids, self.seed,
                                                     tick, self.algorithm.surveillance_noise_m)
         due = self.schedule.due(tick)
         commands, outgoing = run_modules(
             [self.agent], [self.index], due, snapshot, self.threat_manager, self.algorithm,
             lambda _: hold_command_of(snapshot.plans[self.index]))
+        marks.append(('modules', time.monotonic()))
         stamp = stamp_of(now)
         for aircraft_id, command in commands:
             self.command_pub.publish(command_message(aircraft_id, command, stamp))
             self.commands_sent += 1
+        marks.append(('commands', time.monotonic()))
         for _, message in outgoing:
             self.datalink_pub.publish(datalink_message(message, stamp))
             self.datalink_sent += 1
+            marks.append(('datalink out', time.monotonic()))
             if self.datalink_sent % MARKERS_EVERY == 1 or MARKERS_EVERY == 1:
                 markers = agent_markers(self.agent, snapshot.true_positions[self.index],
                                         self.scenario.safe_distance, stamp)
                 if markers is not None:
                     self.markers_pub.publish(markers)
+                marks.append(('markers', time.monotonic()))
+        marks.append(('publish', time.monotonic()))
         self._publish_log()
+        marks.append(('logs', time.monotonic()))
+        self.last_marks = marks
         if self.mode == 'lockstep':
             self.done_pub.publish(TickDone(id=self.aircraft_id, tick=tick,
                                            commands_sent=self.commands_sent,
@@ -396,7 +416,7 @@ def main(args=None):
         node.get_logger().info(
             f'{node.ticks_processed} ticks, {node.tick_cpu:.3f} s CPU on them, '
             f'{time.process_time():.3f} s CPU in all; slowest tick {node.slowest[1]}: '
-            f'{node.slowest[0] * 1e3:.1f} ms')
+            f'{node.slowest[0] * 1e3:.1f} ms ({node.slowest[2]})')
         end = time.monotonic() + 0.5  # let reliable delivery finish
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)

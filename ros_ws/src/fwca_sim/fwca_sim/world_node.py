@@ -45,7 +45,7 @@ from .executors import make_executor
 # Reliable and unbounded so that the recorder loses nothing (PLATFORM.md: KEEP_LAST drops).
 # AircraftState's float64 fields from airspeed to thrust, as dynamics outputs
 TF_EVERY = 2  # /tf at every other truth sample (25 Hz)
-PATH_EVERY = 5  # a Path pose every 5th /tf (5 Hz), the whole Path republished then
+PATH_EVERY = 25  # a Path pose every 25th /tf (1 Hz), the whole Path republished then
 STATE_FIELDS = [dyn.Y_AIRSPEED, dyn.Y_ALPHA, dyn.Y_BETA, dyn.Y_LOAD_FACTOR, dyn.Y_BANK,
                 dyn.Y_PITCH, dyn.Y_HEADING, dyn.Y_FLIGHT_PATH, dyn.Y_ELEVATOR, dyn.Y_AILERON,
                 dyn.Y_RUDDER, dyn.Y_THROTTLE, dyn.Y_THRUST]
