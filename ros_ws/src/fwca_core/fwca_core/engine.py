@@ -164,8 +164,10 @@ class Engine:
         samples = {'t': [], 'p': [], 'v': [], 'q': [], 'w': [], 'b': []}
         for tick in range(self.total_ticks + 1):
             now = self.world.time
-            truth = self.world.truth()
-            if tick % self.schedule.sample_period == 0:
+            sampled = tick % self.schedule.sample_period == 0
+            # The true state is assembled only when something reads it (a sample, a module).
+            truth = self.world.truth() if sampled or self.schedule.due(tick) else None
+            if sampled:
                 samples['t'].append(now)
                 samples['p'].append(truth.position)
                 samples['v'].append(truth.velocity)
