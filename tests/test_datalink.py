@@ -1,4 +1,4 @@
-"""The datalink channel model: pure-function draws, their statistics, Inbox and InFlight."""
+"""The datalink channel model: pure-function draws, their statistics, the Inbox."""
 
 import math
 import os
@@ -16,7 +16,6 @@ from fwca_core.datalink import (
     DatalinkChannel,
     DROP_REASONS,
     Inbox,
-    InFlight,
     stable_id_key,
     uniforms,
 )
@@ -202,70 +201,3 @@ def test_inbox_boundaries_and_any_sender():
     assert inbox.offer(header('whoever', 1, 5.0 + 1e-10), 5.0)
     assert not inbox.offer(header('uav1', 0, 5.0), 5.0)
     assert inbox.drops['unknown_sender'] == 1 and inbox.accepted == 2
-
-
-def test_in_flight_delivers_at_stamp_plus_delay_in_order():
-    """Copies arrive at stamp + delay, never earlier, in a deterministic order."""
-    channel = DatalinkChannel(ChannelConfig(latency=0.1, jitter=0.04, seed=21))
-    step = 0.01
-    results = []
-    for permutation in (IDS, IDS[::-1]):
-        flight = InFlight(channel)
-        log = []
-        for k in range(300):
-            now = k * step
-            if k < 100 and k % 5 == 0:
-                for sender in permutation:
-                    flight.send((sender, k), sender, k // 5, now, permutation)
-            for receiver, message in flight.due(now):
-                sender, sent_step = message
-                delay = channel.decide(sender, receiver, sent_step // 5).delay
-                expected = sent_step * step + delay
-                assert now >= expected - 1e-9  # never early
-                assert now < expected + step  # and not a whole step late
-                log.append((k, receiver, message))
-        assert len(flight) == 0
-        assert flight.sent == 20 * len(IDS)
-        assert flight.scheduled == flight.delivered == 20 * len(IDS) * (len(IDS) - 1)
-        assert flight.lost == 0
-        results.append(log)
-    # The order of sends and of receivers does not change what is delivered when, nor the order.
-    assert results[0] == results[1]
-    assert len({k for k, _, _ in results[0]}) > 20  # jitter spreads the arrivals
-
-
-def test_in_flight_order_within_one_due_call_and_lost_counts():
-    """One due() call returns copies by delivery time; lost copies are counted per receiver."""
-    channel = DatalinkChannel(ChannelConfig(latency=0.05, jitter=0.02, loss=0.3, seed=4))
-    flight = InFlight(channel)
-    for sequence in range(200):
-        flight.send(sequence, 'uav1', sequence, 0.0, IDS)  # the sender gets no copy
-    assert flight.sent == 200
-    assert flight.scheduled + flight.lost == 200 * 3
-    assert 0 < flight.lost < 200 * 3
-    assert sum(flight.lost_by_receiver.values()) == flight.lost
-    assert set(flight.lost_by_receiver) <= {'uav2', 'uav3', 'intruder_7'}
-    for receiver, count in flight.lost_by_receiver.items():
-        expected_lost = sum(not channel.decide('uav1', receiver, q).delivered
-                            for q in range(200))
-        assert count == expected_lost
-    assert flight.due(-1.0) == []
-    delivered = flight.due(10.0)
-    assert len(delivered) == flight.scheduled == flight.delivered
-    times = [channel.decide('uav1', r, q).delay for r, q in delivered]
-    assert times == sorted(times)
-    counts = flight.counts()
-    assert counts['in_flight'] == 0 and counts['sent'] == 200
-
-
-def test_in_flight_breaks_ties_by_sender_key_sequence_receiver():
-    """Copies due at the same time come by sender key, then sequence, then receiver id."""
-    flight = InFlight(DatalinkChannel(ChannelConfig(latency=0.1)))
-    for sequence in (2, 1):
-        for sender in IDS:
-            flight.send((sender, sequence), sender, sequence, 1.0, IDS[::-1])
-    assert flight.due(1.0999) == []
-    delivered = flight.due(1.1)
-    order = [(stable_id_key(m[0]), m[1], r) for r, m in delivered]
-    assert len(order) == 2 * len(IDS) * (len(IDS) - 1)
-    assert order == sorted(order)

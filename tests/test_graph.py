@@ -153,6 +153,15 @@ def test_lossy_late_datalink_keeps_separation_through_the_graph(name, tmp_path, 
     summary = json.loads((tmp_path / 'summary.json').read_text())
     assert summary['separation_kept']
     assert summary['datalink']['dropped_by_reason']['lost'] > 0
+    # every receiver's deliveries and drops are in the recording, tick by tick
+    delivered = lost = 0
+    for topic, msg in messages(tmp_path / 'run.mcap'):
+        if topic.endswith('/datalink/deliveries'):
+            record = json.loads(msg.data)
+            delivered += len(record['delivered'])
+            lost += record['dropped'].get('lost', 0)
+    assert delivered == summary['datalink']['delivered']
+    assert 0 < lost <= summary['datalink']['dropped_by_reason']['lost']
     assert comparable(summary) == comparable(
         engine_summary(name, latency=0.1, loss=0.2, seed=5))
 

@@ -28,13 +28,7 @@ from . import dynamics as dyn
 from .evaluation import common_grid, evaluate, MemberOptions, pad_matrix
 from .flight import AutopilotCommand
 from .generation import generate
-from .prediction import (
-    maneuver_request,
-    PRESENT_MOTION,
-    present_motion,
-    recovery_request,
-    uncertainty_radius,
-)
+from .prediction import maneuver_request, PRESENT_MOTION, present_motion, recovery_request
 
 
 @dataclass
@@ -511,8 +505,3 @@ def own_kinematics(state):
     position = np.array([state[dyn.X_EAST], state[dyn.X_NORTH], -state[dyn.X_DOWN]])
     bank = math.atan2(2.0 * (q2 * q3 + q0 * q1), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
     return position, np.array([east, north, -down]), bank, float(position[2])
-
-
-def ud(dt, algorithm):
-    """Return UD(dt), m, with the configured coefficients (convenience for logs and tests)."""
-    return uncertainty_radius(dt, algorithm.ud_a, algorithm.ud_b)

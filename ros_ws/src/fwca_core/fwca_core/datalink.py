@@ -11,8 +11,6 @@ Pure Python + numpy; no ROS import. Times are s (simulated time), probabilities 
 from dataclasses import dataclass
 import functools
 import hashlib
-import heapq
-import itertools
 import math
 
 import numpy as np
@@ -299,67 +297,3 @@ class Inbox:
         snapshot = {'accepted': self.accepted}
         snapshot.update({f'dropped_{reason}': n for reason, n in self.drops.items()})
         return snapshot
-
-
-class InFlight:
-    """Messages on their way, for the in-process engine: the channel decides each copy's fate.
-
-    Counters: sent (messages), scheduled (receiver copies to be delivered), lost (copies the
-    channel dropped; per receiver in lost_by_receiver), delivered (copies returned by due()).
-
-    :param channel: a DatalinkChannel
-    """
-
-    def __init__(self, channel):
-        self.channel = channel
-        self._heap = []
-        self._tie = itertools.count()  # never compare messages, even for a repeated send
-        self.sent = 0
-        self.scheduled = 0
-        self.lost = 0
-        self.delivered = 0
-        self.lost_by_receiver = {}
-
-    def send(self, message, sender, sequence, stamp, receivers):
-        """Send one message to each receiver (ids); the sender itself gets no copy.
-
-        :param sequence: the sender's message counter, int >= 0
-        :param stamp: s, simulated time of sending; a copy is due at stamp + its delay
-        """
-        self.sent += 1
-        receivers = [r for r in receivers if r != sender]
-        if not receivers:
-            return
-        sender_key = stable_id_key(sender)
-        receiver_keys = np.array([stable_id_key(r) for r in receivers], dtype=np.uint64)
-        delivered, delay = self.channel.decide_many(sender_key, receiver_keys, int(sequence))
-        for receiver, ok, dt in zip(receivers, delivered.tolist(), delay.tolist()):
-            if not ok:
-                self.lost += 1
-                self.lost_by_receiver[receiver] = self.lost_by_receiver.get(receiver, 0) + 1
-                continue
-            self.scheduled += 1
-            heapq.heappush(self._heap, (float(stamp) + dt, sender_key, int(sequence), receiver,
-                                        next(self._tie), message))
-
-    def due(self, now):
-        """Return [(receiver, message)] of copies due by `now` (s), removing them.
-
-        Ordered by delivery time, then sender key, then sequence, then receiver id; a copy due
-        within TIME_TOLERANCE after now counts as due, so float rounding costs no step.
-        """
-        out = []
-        while self._heap and self._heap[0][0] <= now + TIME_TOLERANCE:
-            _, _, _, receiver, _, message = heapq.heappop(self._heap)
-            out.append((receiver, message))
-        self.delivered += len(out)
-        return out
-
-    def __len__(self):
-        """Return the number of copies still in flight."""
-        return len(self._heap)
-
-    def counts(self):
-        """Return a plain dict of the counters for logs and summary.json."""
-        return {'sent': self.sent, 'scheduled': self.scheduled, 'lost': self.lost,
-                'delivered': self.delivered, 'in_flight': len(self._heap)}

@@ -147,6 +147,7 @@ class AgentNode(Node):
         self.datalink_sent = 0
         self.finished = False
         self.final_counts = {}
+        self.dropped_so_far = {}
         self.clock_offset = None  # realtime: wall time minus simulated time, s
         self.deliveries = []
         self.command_pub = self.create_publisher(AircraftCommand, f'/{self.aircraft_id}/command',
@@ -315,8 +316,10 @@ class AgentNode(Node):
             del self.own_positions[old]  # 5 s back is older than any message kept
         marks = [('start', time.monotonic())]
         self._hear_due(now)
-        for message in self.receiver.deliver(tick):
+        delivered = self.receiver.deliver(tick)
+        for message in delivered:
             self.agent.receive(message)
+        self._publish_deliveries(now, delivered)
         marks.append(('datalink in', time.monotonic()))
         snapshot.positions = surveillance_positions(snapshot.positions, snapshot.ids, self.seed,
                                                     tick, self.algorithm.surveillance_noise_m)
@@ -350,6 +353,18 @@ class AgentNode(Node):
                                            datalink_sent=self.datalink_sent))
         else:
             self._check_deadlines(tick, now, due, stamp)
+
+    def _publish_deliveries(self, now, delivered):
+        """Publish what this receiver took and dropped since the last tick (JSON)."""
+        reasons = self.receiver.counts()['dropped_by_reason']
+        dropped = {r: n - self.dropped_so_far.get(r, 0) for r, n in reasons.items()
+                   if n != self.dropped_so_far.get(r, 0)}
+        self.dropped_so_far = reasons
+        if delivered or dropped:
+            self.receipts_pub.publish(String(data=json.dumps({
+                't': round(now, 3), 'receiver': self.aircraft_id,
+                'delivered': [[m.sender, m.sequence] for m in delivered],
+                'dropped': dropped}, sort_keys=True)))
 
     def _publish_log(self):
         for event in self.agent.events[self.events_published:]:
