@@ -273,8 +273,10 @@ class AgentNode(Node):
             self._hear_due(self.schedule.time(max(self.own_positions)))
         # The in-process engine hands over copies at every step up to the last one.
         last_tick = round(self.scenario.duration / self.schedule.step) - 1
-        for message in self.receiver.deliver(last_tick):
+        delivered = self.receiver.deliver(last_tick)
+        for message in delivered:
             self.agent.receive(message)
+        self._publish_deliveries(self.schedule.time(last_tick), delivered)
         self.publish_stats()
 
     # ---- one tick ----------------------------------------------------------------------------
