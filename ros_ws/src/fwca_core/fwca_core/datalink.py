@@ -274,18 +274,7 @@ class Inbox:
         # NaN would slip through both time checks below, so it is malformed, not merely old.
         if not math.isfinite(stamp) or sequence < 0 or sequence != raw_sequence:
             return self.reject('malformed')
-        if stamp > now + TIME_TOLERANCE:
-            return self.reject('future')
-        if now - stamp > self.config.max_age:
-            return self.reject('stale')
-        last = self.last_sequence.get(sender)
-        if last is not None and sequence == last:
-            return self.reject('duplicate')
-        if last is not None and sequence < last:
-            return self.reject('out_of_order')
-        self.last_sequence[sender] = sequence
-        self.accepted += 1
-        return True
+        return self.offer_fields(sender, sequence, stamp, now)
 
     @property
     def dropped(self):
