@@ -336,3 +336,95 @@ def test_viewer_topics_show_the_cones_the_agents_predicted(graph_runs):
     assert all(t.header.frame_id == 'map' for m in tf for t in m.transforms)
     assert {t.child_frame_id for t in tf[0].transforms} == {'A/base_link', 'B/base_link'}
     assert len(paths[-1].poses) > 10 and paths[-1].header.frame_id == 'map'
+
+
+JUNK_PUBLISHER = """
+import sys
+import rclpy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+from fwca_msgs.msg import DatalinkMessage
+from rosgraph_msgs.msg import Clock
+from fwca_sim.convert import peek_datalink
+
+rclpy.init()
+node = rclpy.create_node('junk_publisher')
+qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+publisher = node.create_publisher(DatalinkMessage, '/datalink', qos)
+state = {'now': 0, 'real': None}
+
+
+def capture(raw):
+    try:
+        _, sender, sequence, _ = peek_datalink(raw)
+    except ValueError:
+        return  # our own junk
+    if sender in ('A', 'B') and sequence < 10 ** 6:
+        state['real'] = bytes(raw)
+
+
+def clock(msg):
+    state['now'] = msg.clock.sec
+
+
+def junk(sender, sequence, stamp, fill=0.0):
+    msg = DatalinkMessage()
+    msg.header.stamp.sec, msg.header.frame_id = int(stamp), 'map'
+    msg.header.stamp.nanosec = 5_000_000  # between ticks: no instant of the run has it
+    msg.sender, msg.sequence, msg.wing_span = sender, sequence, 10.4
+    msg.maneuvers = ['roll_pull_0', 'dive', 'maintain']
+    msg.positions = [fill] * 450
+    msg.current = [fill] * 150
+    return serialize_message(msg)
+
+
+def flood():
+    if publisher.get_subscription_count() < 2:
+        return
+    now = state['now']
+    publisher.publish(junk('Z', 1, now))  # unknown sender
+    publisher.publish(junk('A', 10 ** 6, now, fill=float('nan')))  # malformed
+    publisher.publish(junk('B', 10 ** 6 + 1, now + 500))  # future
+    publisher.publish(junk('A', 10 ** 6 + 2, now)[:60] + bytes(70_000))  # oversized
+    publisher.publish(junk('A', 10 ** 6 + 3, now)[:20])  # truncated
+    if state['real'] is not None:
+        publisher.publish(state['real'])  # a duplicate
+    print('flooded', now, flush=True)
+
+
+node.create_subscription(DatalinkMessage, '/datalink', capture, qos, raw=True)
+node.create_subscription(Clock, '/clock', clock, qos)
+node.create_timer(0.1, flood)
+rclpy.spin(node)
+"""
+
+
+def test_bad_datalink_messages_are_dropped_counted_and_change_nothing(tmp_path, graph_env):
+    """Junk on /datalink during a run is dropped and counted, and changes no decision.
+
+    A publisher of its own floods the topic with every kind of bad message; the run's decisions
+    and distances are those of a clean run.
+    """
+    script = tmp_path / 'junk.py'
+    script.write_text(JUNK_PUBLISHER)
+    flood = subprocess.Popen([sys.executable, str(script)], env=graph_env,
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        # lockstep keeps the outcome exact; the per-tick delay stretches the run so that the
+        # junk has seconds to arrive in
+        fwca(['run', 'head_on', '--agent-param', 'debug_tick_delay=0.02', '--out',
+              str(tmp_path / 'run')], graph_env)
+    finally:
+        flood.terminate()
+        output, _ = flood.communicate(timeout=10)
+    assert 'flooded' in output, output
+    summary = json.loads((tmp_path / 'run' / 'summary.json').read_text())
+    clean = engine_summary('head_on')
+    assert summary['pairs'] == clean['pairs']
+    assert summary['activations'] == clean['activations']
+    assert summary['datalink']['delivered'] == clean['datalink']['delivered']
+    reasons = summary['datalink']['dropped_by_reason']
+    for reason in ('unknown_sender', 'malformed', 'future', 'oversized'):
+        assert reasons[reason] > 0, (reason, reasons)
+    # a replayed real message is a duplicate, or out of order once a newer one has arrived
+    assert reasons['duplicate'] + reasons['out_of_order'] > 0, reasons

@@ -222,6 +222,9 @@ class AgentNode(Node):
         waiting = []
         for item in self.unheard:
             stamp, sender, sequence, position, raw = item
+            if sender not in self.receiver.inbox.known_senders:
+                self.receiver.reject('unknown_sender')
+                continue
             tick = self.schedule.delivery_tick(stamp)
             if tick not in self.own_positions:
                 if stamp < now - self.algorithm.message_max_age_s:
@@ -233,11 +236,8 @@ class AgentNode(Node):
                 else:
                     waiting.append(item)
                 continue
-            if not self.receiver.in_range(position, self.own_positions[tick]) or \
-                    sender not in self.receiver.inbox.known_senders:
-                self.receiver.hear(None, sender, sequence, stamp, position,
-                                   self.own_positions[tick], now)
-                continue
+            if not self.receiver.in_range(position, self.own_positions[tick]):
+                continue  # not heard: too far
             try:
                 message = trajectory_message(deserialize_message(bytes(raw), DatalinkMessage),
                                              self.maneuver_ids,
