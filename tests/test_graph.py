@@ -428,3 +428,25 @@ def test_bad_datalink_messages_are_dropped_counted_and_change_nothing(tmp_path, 
         assert reasons[reason] > 0, (reason, reasons)
     # a replayed real message is a duplicate, or out of order once a newer one has arrived
     assert reasons['duplicate'] + reasons['out_of_order'] > 0, reasons
+
+
+def test_ctrl_c_stops_every_process(tmp_path, graph_env):
+    """Ctrl-C (SIGINT to the run's process group) mid-run: exit 130, no process outlives it."""
+    out = tmp_path / 'interrupted'
+    cli = subprocess.Popen(CLI + ['run', 'four_aircraft', '--mode', 'realtime', '--out',
+                                  str(out)], env=graph_env, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True, start_new_session=True,
+                           preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.monotonic() + 60
+    world_log = out / 'world.log'
+    while time.monotonic() < deadline and 'flying' not in (
+            world_log.read_text() if world_log.exists() else ''):
+        time.sleep(0.2)
+    children = _children(cli.pid)
+    time.sleep(1.0)
+    os.killpg(cli.pid, signal.SIGINT)
+    _, stderr = cli.communicate(timeout=60)
+    assert cli.returncode == 130
+    assert 'interrupted; every process stopped' in stderr
+    time.sleep(0.5)
+    assert children and not [p for p in children if _alive(p)]

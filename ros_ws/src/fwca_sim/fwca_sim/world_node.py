@@ -303,6 +303,10 @@ def main(args=None):
         return 3
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:  # noqa: BLE001 - Ctrl-C during start-up invalidates the context midway
+        if rclpy.ok():
+            raise
+        return 130
     finally:
         if node is not None:
             node.destroy_node()
