@@ -22,7 +22,6 @@ import time
 from fwca_msgs.msg import AircraftCommand, DatalinkMessage, MissedDeadline, Tick, TickDone
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -53,7 +52,7 @@ from .convert import (
     snapshot_of,
     trajectory_message,
 )
-from .executors import make_executor
+from .executors import node_main
 from .markers import agent_markers
 from .world_node import stamp_of
 
@@ -413,44 +412,29 @@ def _header(stamp):
     return Header(stamp=stamp, frame_id='map')
 
 
+def run_agent(node, executor):
+    """Work on every tick the world announces until it reports the end."""
+    while not node.datalink_ready():
+        executor.spin_once(timeout_sec=0.05)
+    while rclpy.ok() and not node.finished:
+        tick = node.ready()
+        if tick is None:
+            executor.spin_once(timeout_sec=0.05)
+            continue
+        node.process(tick)
+    node.close_books(executor)
+    node.get_logger().info(
+        f'{node.ticks_processed} ticks, {node.tick_cpu:.3f} s CPU on them, '
+        f'{time.process_time():.3f} s CPU in all; slowest tick {node.slowest[1]}: '
+        f'{node.slowest[0] * 1e3:.1f} ms ({node.slowest[2]})')
+    end = time.monotonic() + 0.5  # let reliable delivery finish
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+
+
 def main(args=None):
     """Entry point of `ros2 run fwca_sim agent`."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = AgentNode()
-        executor = make_executor()
-        executor.add_node(node)
-        while not node.datalink_ready():
-            executor.spin_once(timeout_sec=0.05)
-        while rclpy.ok() and not node.finished:
-            tick = node.ready()
-            if tick is None:
-                executor.spin_once(timeout_sec=0.05)
-                continue
-            node.process(tick)
-        node.close_books(executor)
-        node.get_logger().info(
-            f'{node.ticks_processed} ticks, {node.tick_cpu:.3f} s CPU on them, '
-            f'{time.process_time():.3f} s CPU in all; slowest tick {node.slowest[1]}: '
-            f'{node.slowest[0] * 1e3:.1f} ms ({node.slowest[2]})')
-        end = time.monotonic() + 0.5  # let reliable delivery finish
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
-    except ConfigError as error:
-        print('\n'.join(error.problems), file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:  # noqa: BLE001 - Ctrl-C during start-up invalidates the context midway
-        if rclpy.ok():
-            raise
-        return 130
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return node_main(AgentNode, run_agent, args)
 
 
 if __name__ == '__main__':

@@ -17,3 +17,43 @@ def make_executor():
     if os.environ.get('FWCA_EXECUTOR', 'events') == 'single':
         return SingleThreadedExecutor()
     return EventsExecutor()
+
+
+def node_main(make_node, work, args=None):
+    """Run one node's life and return its exit code: the shared body of the nodes' mains.
+
+    rclpy.init, build the node, spin it in `work(node, executor)`, shut down. Bad configuration
+    exits 2 (its problems printed), a lockstep partner that stopped answering 3, Ctrl-C 0, or
+    130 when it comes during start-up (the context is invalidated midway).
+    """
+    import sys
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    from fwca_core.airframe import ConfigError
+
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = make_node()
+        executor = make_executor()
+        executor.add_node(node)
+        work(node, executor)
+    except ConfigError as error:
+        print('\n'.join(error.problems), file=sys.stderr)
+        return 2
+    except TimeoutError as error:
+        print(f'{make_node.__name__}: {error}', file=sys.stderr)
+        return 3
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:  # noqa: BLE001 - see the docstring: only while shutting down
+        if rclpy.ok():
+            raise
+        return 130
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -21,8 +21,6 @@ from geometry_msgs.msg import PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -31,7 +29,6 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from fwca_core import dynamics as dyn
-from fwca_core.airframe import ConfigError
 from fwca_core.algorithm_config import load_algorithm_config
 from fwca_core.cdr import encode_aircraft_state, encode_odometry
 from fwca_core.paths import config_dir as default_config_dir
@@ -40,7 +37,7 @@ from fwca_core.schedule import Schedule
 from fwca_core.world import World
 
 from .convert import autopilot_command, tick_message
-from .executors import make_executor
+from .executors import node_main
 
 # Reliable and unbounded so that the recorder loses nothing (PLATFORM.md: KEEP_LAST drops).
 # AircraftState's float64 fields from airspeed to thrust, as dynamics outputs
@@ -288,30 +285,7 @@ def run_world(node, executor):
 
 def main(args=None):
     """Entry point of `ros2 run fwca_sim world`."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = WorldNode()
-        executor = make_executor()
-        executor.add_node(node)
-        run_world(node, executor)
-    except ConfigError as error:
-        print('\n'.join(error.problems), file=sys.stderr)
-        return 2
-    except TimeoutError as error:
-        print(f'world: {error}', file=sys.stderr)
-        return 3
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:  # noqa: BLE001 - Ctrl-C during start-up invalidates the context midway
-        if rclpy.ok():
-            raise
-        return 130
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return node_main(WorldNode, run_world, args)
 
 
 if __name__ == '__main__':
