@@ -92,8 +92,8 @@ class Scenario:
     """One validated scenario.
 
     duration: s of simulated time; safe_distance: m, the separation the run is judged by; dsd: m,
-    the desired separation distance, or None when the file leaves it to the default (derived from
-    the safe distance by the caller); source: the file it came from.
+    the desired separation distance, or None when the file leaves it to the default (the dsd of
+    config/algorithm.yaml); source: the file it came from.
     """
 
     name: str
