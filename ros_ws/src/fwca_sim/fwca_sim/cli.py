@@ -116,8 +116,7 @@ def command_run(options):
     processes.append(world)
     monitor = Monitor(env.get('ROS_DOMAIN_ID')).start()
     try:
-        died = launcher.wait_any(processes, lambda: all(p.poll() is not None
-                                                        for p in processes))
+        died = launcher.wait_any(processes, lambda: world.poll() is not None)
         if died is not None and died.poll() != 0 or world.poll() != 0:
             culprit = died if died is not None and died.poll() != 0 else world
             print(f'fwca: the {culprit.name} process exited with code {culprit.poll()}; '

@@ -116,7 +116,5 @@ def wait_any(processes, until, poll_period=0.05):
             code = process.poll()
             if code is not None and code != 0:
                 return process
-            if code == 0 and process.name == 'world':
-                return None
         time.sleep(poll_period)
     return None
