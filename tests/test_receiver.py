@@ -7,7 +7,7 @@ import numpy as np
 from fwca_core.algorithm_config import load_algorithm_config
 from fwca_core.datalink import ChannelConfig, DatalinkChannel, stable_id_key
 from fwca_core.paths import config_dir
-from fwca_core.receiver import Receiver, total_counts
+from fwca_core.receiver import Receiver, ReceiverBank, total_counts
 from fwca_core.schedule import Schedule
 
 SCHEDULE = Schedule(load_algorithm_config(config_dir() / 'algorithm.yaml'))  # 0.01 s ticks
@@ -151,3 +151,76 @@ def test_ties_at_one_tick_go_by_sender_key_then_sequence():
     # each sender's 1 comes before its 2 whatever the hearing order: nothing is out of order
     assert len(delivered) == 2 * len(SENDERS)
     assert receiver.counts()['dropped'] == 0
+
+
+def _bank_and_receivers(latency, jitter, loss, max_age, seed):
+    members = SENDERS + ['R']
+    config = ChannelConfig(latency=latency, jitter=jitter, loss=loss, seed=seed,
+                           max_age=max_age)
+    channel = DatalinkChannel(config)
+    receivers = {m: Receiver(m, channel, members, SCHEDULE, 1500.0) for m in members}
+    return members, channel, ReceiverBank(members, config, SCHEDULE), receivers
+
+
+def test_receiver_bank_does_what_one_receiver_per_member_does():
+    """Jitter, loss, a short max age, replays and old stamps: the same drops, counts and messages.
+
+    The in-process engine's ReceiverBank must hand each agent exactly what the node's Receiver
+    would: the same copies accepted at the same ticks, the same counts by reason.
+    """
+    members, channel, bank, receivers = _bank_and_receivers(
+        latency=0.08, jitter=0.06, loss=0.15, max_age=0.12, seed=11)
+    rng = random.Random(7)
+    sequences = dict.fromkeys(members, 0)
+    from_bank, from_receivers = [], []
+    for tick in range(600):
+        sent = []
+        for sender in members:
+            if rng.random() < 0.3:
+                sequences[sender] += 1
+                sent.append(Message(sender, sequences[sender], SCHEDULE.time(tick)))
+            if rng.random() < 0.05 and sequences[sender] > 1:  # a replay of an older message
+                sent.append(Message(sender, rng.randint(1, sequences[sender]),
+                                    SCHEDULE.time(max(tick - rng.randint(0, 20), 0))))
+        message_index, receiver_slots = [], []
+        for k, message in enumerate(sent):
+            for slot, receiver_id in enumerate(members):
+                if receiver_id != message.sender and rng.random() < 0.9:  # some out of range
+                    message_index.append(k)
+                    receiver_slots.append(slot)
+        if message_index:
+            keys = np.array([stable_id_key(m) for m in members], dtype=np.uint64)
+            delivered, delay = channel.decide_many(
+                np.array([stable_id_key(sent[k].sender) for k in message_index],
+                         dtype=np.uint64),
+                keys[receiver_slots],
+                np.array([sent[k].sequence for k in message_index], dtype=np.uint64))
+            bank.hear_many(sent, message_index, receiver_slots, delivered, delay)
+            for k, slot, ok, dt in zip(message_index, receiver_slots, delivered, delay):
+                message = sent[k]
+                receivers[members[slot]].accept(message, message.sender, message.sequence,
+                                                message.stamp, bool(ok), float(dt))
+        # A replay's arrival tick may have passed already; either way it is judged at the next
+        # call, in the same order.
+        from_bank += sorted((tick, members[slot], m.sender, m.sequence)
+                            for slot, m in bank.deliver(tick))
+        for owner, receiver in receivers.items():
+            from_receivers += sorted((tick, owner, m.sender, m.sequence)
+                                     for m in receiver.deliver(tick))
+    assert from_bank == from_receivers
+    for owner, receiver in receivers.items():
+        assert bank.counts(owner) == receiver.counts()
+    reasons = total_counts(bank.counts(m) for m in members)['dropped_by_reason']
+    for reason in ('lost', 'stale', 'duplicate', 'out_of_order'):
+        assert reasons[reason] > 0, reason
+
+
+def test_receiver_bank_hands_over_at_the_next_tick_at_zero_latency():
+    """Sent at tick 30 with no delay: handed over at tick 31, not at 30, to every receiver."""
+    members, channel, bank, _ = _bank_and_receivers(0.0, 0.0, 0.0, 1.0, 3)
+    message = Message('A', 1, SCHEDULE.time(30))
+    slots = [k for k, m in enumerate(members) if m != 'A']
+    delivered, delay = channel.decide_many(stable_id_key('A'), 0, np.ones(len(slots), int))
+    bank.hear_many([message], [0] * len(slots), slots, delivered, delay)
+    assert bank.deliver(30) == []
+    assert sorted(slot for slot, _ in bank.deliver(31)) == slots

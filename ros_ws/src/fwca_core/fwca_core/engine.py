@@ -24,9 +24,9 @@ from . import dynamics as dyn
 from .agent import Agent
 from .airframe import P_WING_SPAN
 from .algorithm_config import load_algorithm_config
-from .datalink import ChannelConfig, DatalinkChannel, stable_id_key
+from .datalink import ChannelConfig, DatalinkChannel
 from .modules import run_modules, Snapshot
-from .receiver import Receiver, total_counts
+from .receiver import ReceiverBank, total_counts
 from .schedule import Schedule, surveillance_positions
 from .threats import ThreatManager
 from .world import World
@@ -83,9 +83,7 @@ class Engine:
             max_age=self.algorithm.message_max_age_s)
         self.channel = DatalinkChannel(channel_config)
         self.schedule = Schedule(self.algorithm)
-        cooperative_ids = [i for i, c in zip(self.ids, self.cooperative) if c]
         self.agents = {}
-        self.receivers = {}
         if avoidance:
             for i, aircraft_id in enumerate(self.ids):
                 if self.cooperative[i]:
@@ -93,13 +91,10 @@ class Engine:
                         aircraft_id, self.world.params[i], self.algorithm, self.dsd,
                         self.world.cruise_speed[i], self.spans[i],
                         self.algorithm.message_max_age_s)
-                    self.receivers[aircraft_id] = Receiver(
-                        aircraft_id, self.channel, cooperative_ids, self.schedule,
-                        self.algorithm.datalink_range_m)
+        self.agent_list = list(self.agents.values())
+        # Every agent's reception in one set of arrays (the node's Receiver, per copy).
+        self.receivers = ReceiverBank(list(self.agents), channel_config, self.schedule)
         self.agent_index = [self.world.index[a] for a in self.agents]
-        self.keys = {a: stable_id_key(a) for a in self.agents}
-        self.owner_keys = np.array([r.owner_key for r in self.receivers.values()],
-                                   dtype=np.uint64)
         # world index -> position among the agents (-1: no agent)
         self.agent_slot = np.full(len(self.ids), -1)
         self.agent_slot[self.agent_index] = np.arange(len(self.agent_index))
@@ -119,15 +114,14 @@ class Engine:
     def _run_modules(self, tick, truth):
         if not self.agents:
             return
-        for aircraft_id, receiver in self.receivers.items():
-            for message in receiver.deliver(tick):
-                self.agents[aircraft_id].receive(message)
+        for slot, message in self.receivers.deliver(tick):
+            self.agent_list[slot].receive(message)
         due = self.schedule.due(tick)
         if not due:
             return
         snapshot = self.snapshot(tick, truth)
         commands, outgoing = run_modules(
-            list(self.agents.values()), self.agent_index, due, snapshot, self.threat_manager,
+            self.agent_list, self.agent_index, due, snapshot, self.threat_manager,
             self.algorithm, self.world.plan)
         for aircraft_id, command in commands:
             self.world.apply_command(aircraft_id, command)
@@ -136,9 +130,7 @@ class Engine:
 
     def _broadcast(self, outgoing, truth):
         """Hand each message to every other agent in range; one channel call for all copies."""
-        receivers = list(self.receivers.values())
         positions = truth.position[self.agent_index]
-        owner_keys = self.owner_keys
         senders = np.array([self.world.index[agent.id] for agent, _ in outgoing])
         # (messages, receivers) distances at once
         distance = np.linalg.norm(positions[None, :, :] - truth.position[senders][:, None, :],
@@ -148,14 +140,13 @@ class Engine:
         message_k, receiver_k = np.nonzero(in_range)
         if not len(message_k):
             return
-        sequences = np.array([m.sequence for _, m in outgoing], dtype=np.uint64)
-        sender_keys = np.array([self.keys[a.id] for a, _ in outgoing], dtype=np.uint64)
+        messages = [message for _, message in outgoing]
+        sequences = np.array([m.sequence for m in messages], dtype=np.uint64)
+        sender_keys = self.receivers.sender_keys[self.agent_slot[senders]]
         delivered, delay = self.channel.decide_many(
-            sender_keys[message_k], owner_keys[receiver_k], sequences[message_k])
-        for m, k, ok, dt in zip(message_k.tolist(), receiver_k.tolist(), delivered.tolist(),
-                                delay.tolist()):
-            agent, message = outgoing[m]
-            receivers[k].accept(message, agent.id, message.sequence, message.stamp, ok, dt)
+            sender_keys[message_k], self.receivers.sender_keys[receiver_k],
+            sequences[message_k])
+        self.receivers.hear_many(messages, message_k, receiver_k, delivered, delay)
 
     # ---- the run ----------------------------------------------------------------------------
     def run(self, progress=None):
@@ -193,8 +184,8 @@ class Engine:
 
     def datalink_counts(self):
         """Return summary.json's datalink counts, added up over the receivers."""
-        return total_counts(r.counts() for r in self.receivers.values())
+        return total_counts(self.datalink_counts_by_receiver().values())
 
     def datalink_counts_by_receiver(self):
         """Return each receiving agent's datalink counts."""
-        return {aircraft_id: r.counts() for aircraft_id, r in self.receivers.items()}
+        return {aircraft_id: self.receivers.counts(aircraft_id) for aircraft_id in self.agents}

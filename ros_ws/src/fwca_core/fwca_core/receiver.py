@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .datalink import Inbox, stable_id_key
+from .datalink import DROP_REASONS, Inbox, stable_id_key
 from .schedule import TIME_TOLERANCE
 
 
@@ -126,3 +126,129 @@ def total_counts(per_receiver):
                 int(value)
     total['dropped_by_reason'] = dict(sorted(total['dropped_by_reason'].items()))
     return total
+
+
+class ReceiverBank:
+    """Every in-process agent's datalink reception at once, in arrays: one Receiver per agent.
+
+    The in-process engine hears all copies of a tick's messages in one call (`hear_many`) and
+    takes out what is due in one call per tick (`deliver`). Per copy it does what Receiver.accept
+    and Receiver.deliver (with Inbox.offer_fields) do: the same arrival tick, the same stale,
+    duplicate and out-of-order drops, the same counts and the same message last accepted from
+    each sender (tests feed both the same copies), without a Python step per copy: a dense swarm
+    has tens of thousands of copies per simulated second.
+
+    Every member both sends and receives (the engine's agents; the cooperative aircraft).
+
+    :param members: the agents' aircraft ids (slot k is members[k])
+    :param config: the channel's ChannelConfig (max_age)
+    :param schedule: schedule.Schedule (the tick length)
+    """
+
+    def __init__(self, members, config, schedule):
+        self.members = list(members)
+        self.max_age = config.max_age
+        self.step = schedule.step
+        count = len(self.members)
+        self.sender_keys = np.array([stable_id_key(m) for m in self.members], dtype=np.uint64)
+        self.heard = np.zeros(count, dtype=np.int64)
+        self.lost = np.zeros(count, dtype=np.int64)
+        self.accepted = np.zeros(count, dtype=np.int64)
+        self.drops = {reason: np.zeros(count, dtype=np.int64) for reason in DROP_REASONS}
+        self.last_sequence = np.full((count, count), -1, dtype=np.int64)  # receiver, sender
+        self._pending = {}  # arrival tick -> [copies (dict of arrays), messages]
+        self._copies_heard = 0  # orders copies heard in one call like Receiver's counter
+
+    def hear_many(self, messages, message_index, receivers, delivered, delay):
+        """Take copies heard in range whose fate the channel has decided.
+
+        :param messages: the messages sent (objects with sender, sequence, stamp); copy k is of
+            messages[message_index[k]], heard by member slot receivers[k] (never its sender)
+        :param delivered, delay: the channel's decide_many() for each copy (bool, s)
+        """
+        message_index = np.asarray(message_index, dtype=np.int64)
+        receivers = np.asarray(receivers, dtype=np.int64)
+        slot = {m: k for k, m in enumerate(self.members)}
+        senders = np.array([slot[m.sender] for m in messages], dtype=np.int64)[message_index]
+        stamps = np.array([m.stamp for m in messages], dtype=float)[message_index]
+        sequences = np.array([m.sequence for m in messages], dtype=np.int64)[message_index]
+        count = len(self.members)
+        self.heard += np.bincount(receivers, minlength=count)
+        self.lost += np.bincount(receivers[~delivered], minlength=count)
+        order = self._copies_heard + np.arange(len(receivers))
+        self._copies_heard += len(receivers)
+        keep = np.asarray(delivered, dtype=bool)
+        due = stamps[keep] + np.asarray(delay, dtype=float)[keep]
+        stamp = stamps[keep]
+        # Receiver.accept's arrival tick, elementwise: never the tick it was sent.
+        tick = np.maximum(np.maximum(np.ceil((due - TIME_TOLERANCE) / self.step - 1e-9),
+                                     np.ceil((stamp - TIME_TOLERANCE) / self.step - 1e-9) + 1),
+                          0).astype(np.int64)
+        copies = {'receiver': receivers[keep], 'sender': senders[keep], 'stamp': stamp,
+                  'due': due, 'sequence': sequences[keep], 'order': order[keep],
+                  'message': message_index[keep], 'tick': tick}
+        for arrival in np.unique(tick).tolist():
+            chosen = tick == arrival
+            self._pending.setdefault(arrival, []).append(
+                ({name: values[chosen] for name, values in copies.items()}, messages))
+
+    def deliver(self, tick):
+        """Return [(member slot, message)] accepted by `tick`, per receiver and sender in order.
+
+        Each copy is judged at its own arrival tick, as Receiver.deliver does.
+        """
+        arrivals = [t for t in self._pending if t <= tick]
+        if not arrivals:
+            return []
+        chunks = [chunk for t in sorted(arrivals) for chunk in self._pending.pop(t)]
+        names = chunks[0][0].keys()
+        copies = {n: np.concatenate([c[n] for c, _ in chunks]) for n in names}
+        offsets = np.cumsum([0] + [len(m) for _, m in chunks[:-1]])
+        copies['message'] = copies['message'] + np.repeat(
+            offsets, [len(c['message']) for c, _ in chunks])
+        messages = [m for _, chunk_messages in chunks for m in chunk_messages]
+        # Receiver's heap order (tick, due, sender key, sequence, heard order), per receiver and
+        # sender: the Inbox's state is per sender, so senders never affect each other.
+        ordering = np.lexsort((copies['order'], copies['sequence'], copies['due'],
+                               copies['tick'], copies['sender'], copies['receiver']))
+        copies = {n: v[ordering] for n, v in copies.items()}
+        receiver, sender, sequence = copies['receiver'], copies['sender'], copies['sequence']
+        now = copies['tick'] * self.step
+        future = copies['stamp'] > now + TIME_TOLERANCE
+        stale = ~future & (now - copies['stamp'] > self.max_age)
+        valid = ~(future | stale)
+        # The Inbox accepts a copy when its sequence exceeds the last accepted from that sender;
+        # the last accepted is the running maximum of the valid copies before it (a valid copy
+        # it rejects is never above that maximum), starting from what was accepted before.
+        group_start = np.ones(len(receiver), dtype=bool)
+        group_start[1:] = (receiver[1:] != receiver[:-1]) | (sender[1:] != sender[:-1])
+        group = np.cumsum(group_start) - 1
+        span = int(sequence.max(initial=0)) + 2
+        before = self.last_sequence[receiver, sender]
+        shifted = np.where(valid, sequence, -1) + 1 + group * span  # >= group * span
+        running = np.maximum.accumulate(shifted) - group * span - 1  # inclusive, per group
+        previous = np.empty_like(running)
+        previous[1:] = running[:-1]
+        previous[group_start] = -1
+        last = np.maximum(previous, before)
+        accepted = valid & (sequence > last)
+        duplicate = valid & (sequence == last)
+        out_of_order = valid & (sequence < last)
+        count = len(self.members)
+        for reason, mask in (('future', future), ('stale', stale), ('duplicate', duplicate),
+                             ('out_of_order', out_of_order)):
+            self.drops[reason] += np.bincount(receiver[mask], minlength=count)
+        self.accepted += np.bincount(receiver[accepted], minlength=count)
+        np.maximum.at(self.last_sequence, (receiver[accepted], sender[accepted]),
+                      sequence[accepted])
+        return [(k, messages[m]) for k, m in zip(receiver[accepted].tolist(),
+                                                 copies['message'][accepted].tolist())]
+
+    def counts(self, member):
+        """Return one member's counts, exactly as its Receiver.counts() would."""
+        k = self.members.index(member)
+        reasons = {'lost': int(self.lost[k])}
+        reasons.update({reason: int(values[k]) for reason, values in self.drops.items()})
+        return {'sent': int(self.heard[k]), 'delivered': int(self.accepted[k]),
+                'dropped': int(sum(reasons.values())),
+                'dropped_by_reason': dict(sorted(reasons.items()))}
