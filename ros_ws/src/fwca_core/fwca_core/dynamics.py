@@ -61,7 +61,13 @@ from .airframe import (
     P_WING_AREA,
     P_WING_SPAN,
 )
-from .atmosphere import _DENSITY_EXPONENT, GRAVITY, LAPSE_RATE, SEA_LEVEL_TEMPERATURE
+from .atmosphere import (
+    _DENSITY_EXPONENT,
+    GRAVITY,
+    LAPSE_RATE,
+    SEA_LEVEL_DENSITY,
+    SEA_LEVEL_TEMPERATURE,
+)
 
 # --- state vector x (per aircraft) ---
 X_NORTH, X_EAST, X_DOWN = 0, 1, 2          # position, NED, m
@@ -118,9 +124,10 @@ MIN_AIRSPEED = 1.0       # m/s: keeps the aerodynamic angles defined in a tail s
 
 
 @numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
-def _density(altitude_m):
+def _log_density_ratio(altitude_m):
+    """Return ln(rho / rho0) (ISA troposphere): density and thrust lapse both exponentiate it."""
     clamped = min(max(altitude_m, 0.0), 11000.0)
-    return 1.225 * (1.0 - LAPSE_RATE * clamped / SEA_LEVEL_TEMPERATURE) ** _DENSITY_EXPONENT
+    return _DENSITY_EXPONENT * math.log(1.0 - LAPSE_RATE * clamped / SEA_LEVEL_TEMPERATURE)
 
 
 @numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
@@ -134,8 +141,12 @@ def _wrap_pi(angle):
 
 
 @numba.njit(cache=True, error_model='numpy', fastmath=True)
-def closed_loop_derivative(x, u, prm, dx, y):
-    """Write dx/dt of one aircraft into `dx` and its outputs (Y_*) into `y`.
+def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
+    """Write dx/dt of one aircraft into `dx` and, when `with_outputs`, its outputs (Y_*) into `y`.
+
+    Angles that only the hold mode and the outputs need (bank, pitch, heading, flight path) are
+    computed only then: RK4 prediction of maneuvers is most of the core's work, and inverse
+    trigonometric functions are most of a derivative's cost.
 
     :param x: state (X_*), SI units, NED/FRD
     :param u: command (C_*)
@@ -146,6 +157,8 @@ def closed_loop_derivative(x, u, prm, dx, y):
     span = prm[P_WING_SPAN]
     chord = prm[P_MEAN_AERODYNAMIC_CHORD]
     area = prm[P_WING_AREA]
+    mode = u[C_MODE]
+    hold = mode == MODE_HOLD
 
     q0, q1, q2, q3 = x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
     # rotation matrix body -> NED
@@ -158,21 +171,34 @@ def closed_loop_derivative(x, u, prm, dx, y):
     r31 = 2.0 * (q1 * q3 - q0 * q2)
     r32 = 2.0 * (q2 * q3 + q0 * q1)
     r33 = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
-    bank = math.atan2(r32, r33)
-    pitch = math.asin(_clip(-r31, -1.0, 1.0))
-    heading = math.atan2(r21, r11) % (2.0 * math.pi)
+    bank = 0.0
+    heading = 0.0
+    if hold or with_outputs:
+        bank = math.atan2(r32, r33)
+        heading = math.atan2(r21, r11) % (2.0 * math.pi)
 
     bu, bv, bw = x[X_U], x[X_V], x[X_W]
     p, q, r = x[X_P], x[X_Q], x[X_R]
     airspeed = max(math.sqrt(bu * bu + bv * bv + bw * bw), MIN_AIRSPEED)
     alpha = math.atan2(bw, bu)
+    # cos and sin of alpha from the velocity itself (alpha's quadrant), not from alpha
+    symmetric_speed = math.sqrt(bu * bu + bw * bw)
+    if symmetric_speed > 1e-9:
+        cos_alpha, sin_alpha = bu / symmetric_speed, bw / symmetric_speed
+    else:
+        cos_alpha, sin_alpha = 1.0, 0.0
     beta = math.asin(_clip(bv / airspeed, -1.0, 1.0))
     v_north = r11 * bu + r12 * bv + r13 * bw
     v_east = r21 * bu + r22 * bv + r23 * bw
     v_down = r31 * bu + r32 * bv + r33 * bw
-    flight_path = math.asin(_clip(-v_down / airspeed, -1.0, 1.0))
+    sin_flight_path = _clip(-v_down / airspeed, -1.0, 1.0)
+    cos_flight_path = math.sqrt(1.0 - sin_flight_path * sin_flight_path)
+    flight_path = 0.0
+    if hold or with_outputs:
+        flight_path = math.asin(sin_flight_path)
     altitude = -x[X_DOWN]
-    rho = _density(altitude)
+    log_density_ratio = _log_density_ratio(altitude)
+    rho = SEA_LEVEL_DENSITY * math.exp(log_density_ratio)
     qbar = 0.5 * rho * airspeed * airspeed
     qbar_s = max(qbar * area, 1e-6)
     rate_scale_lon = chord / (2.0 * airspeed)
@@ -180,7 +206,6 @@ def closed_loop_derivative(x, u, prm, dx, y):
     cl_lift_slope = prm[P_CL_ALPHA]
 
     # ---------------- autopilot: commands -> surfaces ----------------
-    mode = u[C_MODE]
     # Lift acts normal to the velocity, in the plane of the velocity and body z (unit vector,
     # body axes); its bank about the velocity is the wind-axis bank mu, and its upward part is
     # cos(mu) cos(gamma).
@@ -190,8 +215,8 @@ def closed_loop_derivative(x, u, prm, dx, y):
     if lift_norm > 1e-9:
         lift_x, lift_y, lift_z = lift_x / lift_norm, lift_y / lift_norm, lift_z / lift_norm
     lift_up = -(r31 * lift_x + r32 * lift_y + r33 * lift_z)
-    cos_mu = lift_up / max(math.cos(flight_path), 1e-6)
-    if mode == MODE_HOLD:
+    cos_mu = lift_up / max(cos_flight_path, 1e-6)
+    if hold:
         if u[C_HOLD_CLIMB] > 0.5:
             gamma_cmd = u[C_FLIGHT_PATH]
         else:
@@ -214,19 +239,20 @@ def closed_loop_derivative(x, u, prm, dx, y):
     speed_error = u[C_SPEED] - airspeed
     throttle_raw = x[X_THROTTLE_INTEGRAL] + K_SPEED * speed_error
     throttle = _clip(throttle_raw, 0.0, 1.0)
-    thrust = throttle * prm[P_STATIC_THRUST] * (rho / 1.225) ** prm[P_THRUST_LAPSE_EXPONENT]
+    thrust = throttle * prm[P_STATIC_THRUST] \
+        * math.exp(prm[P_THRUST_LAPSE_EXPONENT] * log_density_ratio)
 
     # Pitch: invert the lift curve for the alpha that gives the load factor (+ integrator bias).
     cl_plain = (load_cmd + x[X_PITCH_BIAS]) * weight / qbar_s
-    if mode == MODE_HOLD:
+    if hold:
         # The hold's load factor is normal to the velocity (flight-path dynamics): n W = L +
         # T sin(alpha).
-        cl_cmd = cl_plain - thrust * math.sin(alpha) / qbar_s
+        cl_cmd = cl_plain - thrust * sin_alpha / qbar_s
     else:
         # A maneuver's load factor is body-axis (what an accelerometer reads, Y_LOAD_FACTOR):
         # n W = L cos(alpha) + D sin(alpha).
         cd_plain = prm[P_CD0] + prm[P_INDUCED_DRAG_FACTOR] * cl_plain * cl_plain
-        cl_cmd = (cl_plain - cd_plain * math.sin(alpha)) / max(math.cos(alpha), 0.2)
+        cl_cmd = (cl_plain - cd_plain * sin_alpha) / max(cos_alpha, 0.2)
     # The steady pitch rate of the load factor the wing can actually give (stall-limited).
     load_reachable = _clip(load_cmd, prm[P_CL_MIN] * qbar_s / weight,
                            prm[P_CL_MAX] * qbar_s / weight)
@@ -246,8 +272,7 @@ def closed_loop_derivative(x, u, prm, dx, y):
         # As the speed changes the alpha for the load factor moves (CL ~ 1 / V^2): pitch with it.
         cl_now = prm[P_CL0] + cl_lift_slope * alpha
         drag_now = qbar_s * (prm[P_CD0] + prm[P_INDUCED_DRAG_FACTOR] * cl_now * cl_now)
-        speed_rate = (thrust * math.cos(alpha) - drag_now) / mass \
-            - GRAVITY * math.sin(flight_path)
+        speed_rate = (thrust * cos_alpha - drag_now) / mass - GRAVITY * sin_flight_path
         alpha_cmd_rate = -2.0 * cl_cmd * speed_rate / (airspeed * cl_trim_slope)
         pitch_rate_ss += alpha_cmd_rate
         q_hat_ss = pitch_rate_ss * rate_scale_lon
@@ -259,7 +284,6 @@ def closed_loop_derivative(x, u, prm, dx, y):
     # Roll: track a roll-rate command about the velocity vector (stability axis).
     # Rolling about the velocity vector at high alpha needs body yaw rate r = p tan(alpha), else
     # alpha turns into sideslip; the turn itself adds g sin(bank) cos(pitch) / V.
-    cos_alpha, sin_alpha = math.cos(alpha), math.sin(alpha)
     stability_roll_rate = p * cos_alpha + r * sin_alpha
     roll_accel = ROLL_AUTHORITY * qbar_s * span * min(
         prm[P_CL_AILERON] * prm[P_AILERON_LIMIT] / prm[P_IXX],
@@ -267,8 +291,8 @@ def closed_loop_derivative(x, u, prm, dx, y):
     roll_rate_cmd = math.copysign(min(MAX_ROLL_RATE, K_BANK * abs(roll_error),
                                       math.sqrt(2.0 * roll_accel * abs(roll_error))), roll_error)
     body_roll_rate_cmd = roll_rate_cmd * cos_alpha
-    yaw_rate_cmd = roll_rate_cmd * sin_alpha \
-        + GRAVITY * math.sin(bank) * math.cos(pitch) / airspeed * cos_alpha
+    # sin(bank) cos(pitch) is r32, the rotation matrix's own element.
+    yaw_rate_cmd = roll_rate_cmd * sin_alpha + GRAVITY * r32 / airspeed * cos_alpha
     # Coordination (zero side force, the 'ball centred'): the yaw moment the rates need,
     # -(Cn_r r + Cn_p p) b / 2V, comes from the rudder and a small sideslip whose side force
     # cancels the rudder's: CY_beta beta + CY_rudder rudder = 0. Cn_rudder < 0, so positive
@@ -347,7 +371,7 @@ def closed_loop_derivative(x, u, prm, dx, y):
 
     # ---------------- autopilot states ----------------
     stalled = alpha_cmd != alpha_cmd_raw
-    if mode == MODE_HOLD:
+    if hold:
         bias_rate = K_GAMMA_INTEGRAL * (gamma_cmd - flight_path)
     else:
         # Integrate the error of the load factor predicted LOAD_LEAD_TIME ahead from alpha's
@@ -360,17 +384,19 @@ def closed_loop_derivative(x, u, prm, dx, y):
     if stalled and bias_rate * (alpha_cmd_raw - alpha_cmd) > 0.0:
         bias_rate = 0.0  # anti-windup: the wing cannot give more
     dx[X_PITCH_BIAS] = bias_rate
-    dx[X_ROLL_TO_GO] = -stability_roll_rate if mode == MODE_MANEUVER else 0.0
+    dx[X_ROLL_TO_GO] = 0.0 if hold else -stability_roll_rate
     saturated = throttle != throttle_raw
     dx[X_THROTTLE_INTEGRAL] = 0.0 if saturated and throttle_raw * speed_error > 0.0 \
         else K_SPEED_INTEGRAL * speed_error
 
+    if not with_outputs:
+        return
     y[Y_AIRSPEED] = airspeed
     y[Y_ALPHA] = alpha
     y[Y_BETA] = beta
     y[Y_LOAD_FACTOR] = load_factor
     y[Y_BANK] = bank
-    y[Y_PITCH] = pitch
+    y[Y_PITCH] = math.asin(_clip(-r31, -1.0, 1.0))
     y[Y_HEADING] = heading
     y[Y_FLIGHT_PATH] = flight_path
     y[Y_ELEVATOR] = elevator
@@ -402,16 +428,16 @@ def step_rk4(states, commands, params, dt, steps):
         u = commands[i]
         prm = params[i]
         for _ in range(steps):
-            closed_loop_derivative(x, u, prm, k1, y)
+            closed_loop_derivative(x, u, prm, k1, y, False)
             for j in range(STATE_SIZE):
                 tmp[j] = x[j] + 0.5 * dt * k1[j]
-            closed_loop_derivative(tmp, u, prm, k2, y)
+            closed_loop_derivative(tmp, u, prm, k2, y, False)
             for j in range(STATE_SIZE):
                 tmp[j] = x[j] + 0.5 * dt * k2[j]
-            closed_loop_derivative(tmp, u, prm, k3, y)
+            closed_loop_derivative(tmp, u, prm, k3, y, False)
             for j in range(STATE_SIZE):
                 tmp[j] = x[j] + dt * k3[j]
-            closed_loop_derivative(tmp, u, prm, k4, y)
+            closed_loop_derivative(tmp, u, prm, k4, y, False)
             for j in range(STATE_SIZE):
                 x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
             norm = math.sqrt(x[X_Q0] ** 2 + x[X_Q1] ** 2 + x[X_Q2] ** 2 + x[X_Q3] ** 2)
