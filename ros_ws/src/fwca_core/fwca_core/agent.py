@@ -76,6 +76,7 @@ class Tracks:
     def __init__(self, owner):
         self.owner = owner
         self.index = {}
+        self._made = {}
 
     def update(self, time, ids, positions, velocities, cooperative, spans):
         """Replace the picture (arrays in the order of `ids`)."""
@@ -86,15 +87,20 @@ class Tracks:
             self._ids = ids
         self.positions, self.velocities = positions, velocities
         self.cooperative, self.spans = cooperative, spans
+        self._made = {}  # the Tracks of this picture asked for so far
 
     def __contains__(self, aircraft_id):
         return aircraft_id in self.index
 
     def __getitem__(self, aircraft_id):
-        k = self.index[aircraft_id]
-        return Track(self.time, np.asarray(self.positions[k], dtype=float),
-                     np.asarray(self.velocities[k], dtype=float), bool(self.cooperative[k]),
-                     float(self.spans[k]))
+        track = self._made.get(aircraft_id)
+        if track is None:
+            k = self.index[aircraft_id]
+            track = self._made[aircraft_id] = Track(
+                self.time, np.asarray(self.positions[k], dtype=float),
+                np.asarray(self.velocities[k], dtype=float), bool(self.cooperative[k]),
+                float(self.spans[k]))
+        return track
 
 
 class Agent:
@@ -180,8 +186,8 @@ class Agent:
         last = self.active or self.preferred or None
         self.candidates = generate(
             self.algorithm.maneuvers, bank, position, velocity,
-            np.array([t.position for t in tracks]), np.array([t.velocity for t in tracks]),
-            np.array([t.risk for t in self.threats]), self.algorithm.prediction_horizon_s,
+            [t.position for t in tracks], [t.velocity for t in tracks],
+            [t.risk for t in self.threats], self.algorithm.prediction_horizon_s,
             last_preferred=last, altitude=altitude)
         return self.candidates
 

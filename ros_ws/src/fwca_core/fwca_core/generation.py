@@ -11,6 +11,7 @@ kept, ties in a fixed order of preference (pull up, then the hardest rolls), and
 preferred style always stays among them (section 6: continuity between frames).
 """
 
+import functools
 import math
 
 import numpy as np
@@ -43,39 +44,55 @@ def velocity_frame(velocity):
 
 def cpa_offsets(own_position, own_velocity, positions, velocities, horizon):
     """Return (K, 2) offsets (right, up), m, of each threat at its CPA within the horizon."""
+    return np.array(_cpa_offsets(own_position, own_velocity, positions, velocities, horizon),
+                    dtype=float).reshape(-1, 2)
+
+
+def _cpa_offsets(own_position, own_velocity, positions, velocities, horizon):
+    """cpa_offsets as a list of (right, up) float pairs (plain floats: a few threats each)."""
     _, right, up = velocity_frame(own_velocity)
     px, py, pz = (float(c) for c in own_position)
     ux, uy, uz = (float(c) for c in own_velocity)
-    offsets = np.empty((len(positions), 2))
-    for k, (position, velocity) in enumerate(zip(positions, velocities)):
-        dx, dy, dz = position[0] - px, position[1] - py, position[2] - pz
-        wx, wy, wz = velocity[0] - ux, velocity[1] - uy, velocity[2] - uz
+    offsets = []
+    for position, velocity in zip(positions, velocities):
+        dx, dy, dz = float(position[0]) - px, float(position[1]) - py, float(position[2]) - pz
+        wx, wy, wz = float(velocity[0]) - ux, float(velocity[1]) - uy, float(velocity[2]) - uz
         speed_sq = wx * wx + wy * wy + wz * wz
         t = -(dx * wx + dy * wy + dz * wz) / speed_sq if speed_sq > 1e-9 else 0.0
         t = min(max(t, 0.0), horizon)
         cx, cy, cz = dx + wx * t, dy + wy * t, dz + wz * t
-        offsets[k, 0] = cx * right[0] + cy * right[1] + cz * right[2]
-        offsets[k, 1] = cx * up[0] + cy * up[1] + cz * up[2]
+        offsets.append((cx * right[0] + cy * right[1] + cz * right[2],
+                        cx * up[0] + cy * up[1] + cz * up[2]))
     return offsets
+
+
+def _escape_direction(style, bank):
+    """Return the escape direction (right, up) of one style at the present bank, rad."""
+    if style.load_factor is None:  # maintain
+        return 0.0, 0.0
+    if style.load_factor < 0.0:  # dive: pushes against the present lift vector
+        return -0.5 * math.sin(bank), -0.5 * math.cos(bank)
+    new_bank = bank + style.bank_increment_rad
+    return math.sin(new_bank), math.cos(new_bank)
 
 
 def escape_directions(styles, bank):
     """Return (9, 2) escape directions (right, up) of the styles at the present bank, rad."""
-    directions = []
-    for style in styles:
-        if style.load_factor is None:  # maintain
-            directions.append((0.0, 0.0))
-        elif style.load_factor < 0.0:  # dive: pushes against the present lift vector
-            directions.append((-0.5 * math.sin(bank), -0.5 * math.cos(bank)))
-        else:
-            new_bank = bank + style.bank_increment_rad
-            directions.append((math.sin(new_bank), math.cos(new_bank)))
-    return np.array(directions)
+    return np.array([_escape_direction(style, bank) for style in styles])
+
+
+@functools.lru_cache(maxsize=64)
+def _tie_rank(ids):
+    """Return {style id: rank} of a pool's ids in PREFERENCE order (unknown ids last)."""
+    return {style_id: PREFERENCE.index(style_id) if style_id in PREFERENCE else len(PREFERENCE)
+            for style_id in ids}
 
 
 def generate(styles, bank, own_position, own_velocity, threat_positions, threat_velocities,
              risks, horizon, last_preferred=None, altitude=None):
     """Return the ids of the three styles to predict, in the pool's order.
+
+    Plain floats throughout: every agent runs this ten times a second on a few threats.
 
     :param styles: the maneuver pool (AlgorithmConfig.maneuvers)
     :param bank: host's bank angle, rad
@@ -85,25 +102,28 @@ def generate(styles, bank, own_position, own_velocity, threat_positions, threat_
     :param last_preferred: id of the last preferred style, kept among the three
     :param altitude: m; below MIN_DIVE_ALTITUDE the dive is left out
     """
-    ids = [style.id for style in styles]
-    rank = {style_id: PREFERENCE.index(style_id) if style_id in PREFERENCE else len(PREFERENCE)
-            for style_id in ids}
-    scores = np.zeros(len(styles))
+    ids = tuple(style.id for style in styles)
+    rank = _tie_rank(ids)
+    scores = [0.0] * len(styles)
     if len(risks):
-        offsets = cpa_offsets(own_position, own_velocity, threat_positions, threat_velocities,
-                              horizon)
-        norms = np.linalg.norm(offsets, axis=1)
-        units = np.where(norms[:, None] > MIN_OFFSET, offsets / np.maximum(norms, 1e-9)[:, None],
-                         0.0)
-        pull = (np.asarray(risks, dtype=float)[:, None] * units).sum(axis=0)
+        pull_right = pull_up = 0.0
+        offsets = _cpa_offsets(own_position, own_velocity, threat_positions, threat_velocities,
+                               horizon)
+        for (right, up), risk in zip(offsets, risks):
+            norm = math.sqrt(right * right + up * up)
+            if norm > MIN_OFFSET:
+                pull_right += float(risk) * right / norm
+                pull_up += float(risk) * up / norm
         # Moving toward where the threats pass is bad: score = alignment with the threats.
-        scores = escape_directions(styles, bank) @ pull
+        for k, style in enumerate(styles):
+            right, up = _escape_direction(style, bank)
+            scores[k] = right * pull_right + up * pull_up
     allowed = [k for k, style_id in enumerate(ids)
                if not (style_id == 'dive' and altitude is not None
                        and altitude < MIN_DIVE_ALTITUDE)]
     # Scores are rounded so that float noise never reorders geometric ties differently on
     # different aircraft.
-    order = sorted(allowed, key=lambda k: (round(float(scores[k]), 9), rank[ids[k]], ids[k]))
+    order = sorted(allowed, key=lambda k: (round(scores[k], 9), rank[ids[k]], ids[k]))
     chosen = [ids[k] for k in order[:CHOSEN]]
     if last_preferred in ids and last_preferred not in chosen:
         chosen[-1] = last_preferred

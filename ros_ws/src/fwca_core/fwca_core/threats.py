@@ -102,10 +102,13 @@ class ThreatManager:
         # Sort by host, then risk (largest first), then id: the same order on every aircraft.
         id_rank = np.argsort(np.argsort(np.asarray(ids, dtype=object)))
         order = np.lexsort((id_rank[other], -risks, slot))
+        # Each host's first max_participants in that order (position within its run of slots).
+        sorted_slot = slot[order]
+        first = np.searchsorted(sorted_slot, sorted_slot, side='left')
+        order = order[np.arange(len(order)) - first < self.max_participants]
         result = [[] for _ in hosts]
-        for k in order.tolist():
-            threats = result[slot[k]]
-            if len(threats) < self.max_participants:
-                threats.append(Threat(ids[other[k]], float(risks[k]), float(distance[k]),
-                                      float(closing[k])))
+        for host_slot, other_k, risk, d, c in zip(
+                slot[order].tolist(), other[order].tolist(),
+                risks[order].tolist(), distance[order].tolist(), closing[order].tolist()):
+            result[host_slot].append(Threat(ids[other_k], risk, d, c))
         return result
