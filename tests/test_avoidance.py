@@ -5,13 +5,16 @@ import math
 import numpy as np
 import pytest
 
+from fwca_core import dynamics as dyn
 from fwca_core.agent import Agent, TrajectoryMessage
 from fwca_core.algorithm_config import load_algorithm_config
 from fwca_core.evaluation import combination_count, evaluate, MemberOptions, pad_matrix
 from fwca_core.generation import cpa_offsets, generate
-from fwca_core.paths import config_dir
-from fwca_core.prediction import present_motion, uncertainty_radius
+from fwca_core.paths import config_dir, scenarios_dir
+from fwca_core.prediction import maneuver_request, predict, present_motion, uncertainty_radius
+from fwca_core.scenario import load_scenario
 from fwca_core.threats import rank_threats, risk, ThreatManager
+from fwca_core.world import World
 
 ALGORITHM = load_algorithm_config(config_dir() / 'algorithm.yaml')
 STEP = ALGORITHM.prediction_horizon_s / ALGORITHM.prediction_points  # 0.1 s
@@ -285,3 +288,30 @@ def test_message_carries_cones_tag_and_sender():
     assert message.maneuvers == ('roll_pull_-90', 'roll_pull_0', 'roll_pull_+90')
     assert message.positions.shape == (3, POINTS, 3)
     assert message.tag == 'roll_pull_0' and message.sequence == 1 and message.stamp == 1.0
+
+
+def test_prediction_is_50_points_within_6_cm_of_a_fine_integration():
+    """One 0.1 s RK4 step per point (docs/algorithm.md): every style against 0.005 s steps."""
+    scenario = load_scenario(scenarios_dir() / 'head_on.yaml', config_dir())
+    world = World(scenario, config_dir(), ALGORITHM.integration_step_s)
+    requests = [maneuver_request(world.states[0], world.params[0], world.commands[0], style,
+                                 world.cruise_speed[0])
+                for style in [*ALGORITHM.maneuvers, None]]
+    positions = predict(requests, ALGORITHM.prediction_horizon_s, POINTS)
+    assert positions.shape == (len(requests), POINTS, 3)
+    fine = np.array([r.state for r in requests])
+    commands = np.array([r.command for r in requests])
+    params = np.array([r.params for r in requests])
+    for k in range(POINTS):
+        dyn.step_rk4(fine, commands, params, STEP / 20, 20)
+        enu = np.stack([fine[:, dyn.X_EAST], fine[:, dyn.X_NORTH], -fine[:, dyn.X_DOWN]], axis=1)
+        assert np.linalg.norm(positions[:, k] - enu, axis=1).max() < 0.06
+    # Maintain and continue fly straight on: 5 s at the trimmed speed.
+    start = np.array([world.states[0][dyn.X_EAST], world.states[0][dyn.X_NORTH],
+                      -world.states[0][dyn.X_DOWN]])
+    travelled = np.linalg.norm(positions[-1, -1] - start)
+    assert travelled == pytest.approx(5.0 * world.cruise_speed[0], rel=1e-3)
+    # A roll-and-pull leaves that line: the +90 one by far more than its cone at 5 s.
+    pull = [s.id for s in ALGORITHM.maneuvers].index('roll_pull_+90')
+    assert np.linalg.norm(positions[pull, -1] - positions[-1, -1]) > \
+        uncertainty_radius(5.0, ALGORITHM.ud_a, ALGORITHM.ud_b)

@@ -165,14 +165,15 @@ def _bank_and_receivers(latency, jitter, loss, max_age, seed):
 def test_receiver_bank_does_what_one_receiver_per_member_does():
     """Jitter, loss, a short max age, replays and old stamps: the same drops, counts and messages.
 
-    The in-process engine's ReceiverBank must hand each agent exactly what the node's Receiver
-    would: the same copies accepted at the same ticks, the same counts by reason.
+    The in-process engine's ReceiverBank must leave each agent exactly what the node's Receiver
+    would: after every tick the same latest message of each sender, the same counts by reason.
     """
     members, channel, bank, receivers = _bank_and_receivers(
         latency=0.08, jitter=0.06, loss=0.15, max_age=0.12, seed=11)
     rng = random.Random(7)
     sequences = dict.fromkeys(members, 0)
-    from_bank, from_receivers = [], []
+    kept = {m: {} for m in members}  # what each Agent keeps of its Receiver's: the latest
+    accepted_by_bank = accepted_by_receivers = 0
     for tick in range(600):
         sent = []
         for sender in members:
@@ -202,12 +203,13 @@ def test_receiver_bank_does_what_one_receiver_per_member_does():
                                                 message.stamp, bool(ok), float(dt))
         # A replay's arrival tick may have passed already; either way it is judged at the next
         # call, in the same order.
-        from_bank += sorted((tick, members[slot], m.sender, m.sequence)
-                            for slot, m in bank.deliver(tick))
+        accepted_by_bank += bank.deliver(tick)
         for owner, receiver in receivers.items():
-            from_receivers += sorted((tick, owner, m.sender, m.sequence)
-                                     for m in receiver.deliver(tick))
-    assert from_bank == from_receivers
+            for message in receiver.deliver(tick):
+                kept[owner][message.sender] = message
+                accepted_by_receivers += 1
+            assert dict(bank.mailbox(owner).items()) == kept[owner]
+    assert accepted_by_bank == accepted_by_receivers > 0
     for owner, receiver in receivers.items():
         assert bank.counts(owner) == receiver.counts()
     reasons = total_counts(bank.counts(m) for m in members)['dropped_by_reason']
@@ -222,5 +224,7 @@ def test_receiver_bank_hands_over_at_the_next_tick_at_zero_latency():
     slots = [k for k, m in enumerate(members) if m != 'A']
     delivered, delay = channel.decide_many(stable_id_key('A'), 0, np.ones(len(slots), int))
     bank.hear_many([message], [0] * len(slots), slots, delivered, delay)
-    assert bank.deliver(30) == []
-    assert sorted(slot for slot, _ in bank.deliver(31)) == slots
+    assert bank.deliver(30) == 0
+    assert bank.deliver(31) == len(slots)
+    for member in members:
+        assert bank.mailbox(member).get('A') is (None if member == 'A' else message)

@@ -113,10 +113,14 @@ class Agent:
     :param cruise_speed: m/s, the speed its autothrottle holds
     :param wing_span: m
     :param message_max_age: s; a participant heard from longer ago counts as non-cooperative
+    :param mailbox: where the transport keeps the latest accepted message of each sender (a
+        mapping with get(sender)); None: the agent keeps its own, filled by `receive` (the ROS
+        node). The in-process engine passes a view into its ReceiverBank's arrays instead of
+        handing over tens of thousands of copies a second one by one.
     """
 
     def __init__(self, aircraft_id, params, algorithm, dsd, cruise_speed, wing_span,
-                 message_max_age=1.0):
+                 message_max_age=1.0, mailbox=None):
         self.id = aircraft_id
         self.params = params
         self.algorithm = algorithm
@@ -128,7 +132,7 @@ class Agent:
         self.step = algorithm.prediction_horizon_s / algorithm.prediction_points
         self.threats = []
         self.tracks = Tracks(aircraft_id)
-        self.received = {}
+        self.received = {} if mailbox is None else mailbox
         self.candidates = []
         self.trajectories = None  # (3, K, 3)
         self.trajectory_maneuvers = ()

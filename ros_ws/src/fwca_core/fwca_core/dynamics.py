@@ -137,7 +137,8 @@ def _clip(value, low, high):
 
 @numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
 def _wrap_pi(angle):
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+    # floor, not %: Python's float modulo is an exact fmod, several times dearer
+    return angle - 2.0 * math.pi * math.floor((angle + math.pi) / (2.0 * math.pi))
 
 
 @numba.njit(cache=True, error_model='numpy', fastmath=True)
@@ -175,7 +176,7 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     heading = 0.0
     if hold or with_outputs:
         bank = math.atan2(r32, r33)
-        heading = math.atan2(r21, r11) % (2.0 * math.pi)
+        heading = math.atan2(r21, r11)  # (-pi, pi]: only ever used wrapped, or in the outputs
 
     bu, bv, bw = x[X_U], x[X_V], x[X_W]
     p, q, r = x[X_P], x[X_Q], x[X_R]
@@ -397,7 +398,7 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     y[Y_LOAD_FACTOR] = load_factor
     y[Y_BANK] = bank
     y[Y_PITCH] = math.asin(_clip(-r31, -1.0, 1.0))
-    y[Y_HEADING] = heading
+    y[Y_HEADING] = heading % (2.0 * math.pi)
     y[Y_FLIGHT_PATH] = flight_path
     y[Y_ELEVATOR] = elevator
     y[Y_AILERON] = aileron

@@ -83,17 +83,18 @@ class Engine:
             max_age=self.algorithm.message_max_age_s)
         self.channel = DatalinkChannel(channel_config)
         self.schedule = Schedule(self.algorithm)
+        members = [a for a, c in zip(self.ids, self.cooperative) if c] if avoidance else []
+        # Every agent's reception in one set of arrays (the node's Receiver, per copy); each
+        # agent reads its messages from there.
+        self.receivers = ReceiverBank(members, channel_config, self.schedule)
         self.agents = {}
-        if avoidance:
-            for i, aircraft_id in enumerate(self.ids):
-                if self.cooperative[i]:
-                    self.agents[aircraft_id] = Agent(
-                        aircraft_id, self.world.params[i], self.algorithm, self.dsd,
-                        self.world.cruise_speed[i], self.spans[i],
-                        self.algorithm.message_max_age_s)
+        for aircraft_id in members:
+            i = self.world.index[aircraft_id]
+            self.agents[aircraft_id] = Agent(
+                aircraft_id, self.world.params[i], self.algorithm, self.dsd,
+                self.world.cruise_speed[i], self.spans[i], self.algorithm.message_max_age_s,
+                mailbox=self.receivers.mailbox(aircraft_id))
         self.agent_list = list(self.agents.values())
-        # Every agent's reception in one set of arrays (the node's Receiver, per copy).
-        self.receivers = ReceiverBank(list(self.agents), channel_config, self.schedule)
         self.agent_index = [self.world.index[a] for a in self.agents]
         # world index -> position among the agents (-1: no agent)
         self.agent_slot = np.full(len(self.ids), -1)
@@ -114,8 +115,7 @@ class Engine:
     def _run_modules(self, tick, truth):
         if not self.agents:
             return
-        for slot, message in self.receivers.deliver(tick):
-            self.agent_list[slot].receive(message)
+        self.receivers.deliver(tick)
         due = self.schedule.due(tick)
         if not due:
             return

@@ -65,11 +65,20 @@ class Evaluation:
 
 
 def common_grid(t0s, step, points):
-    """Return the instants, s, at which every member's trajectory has a point."""
-    start = max(t0s) + step
-    end = min(t0s) + step * points
+    """Return the instants, s, at which every member's trajectory has a point (read-only)."""
+    return _grid(float(max(t0s)), float(min(t0s)), float(step), int(points))
+
+
+@functools.lru_cache(maxsize=256)
+def _grid(latest, earliest, step, points):
+    # Cached: every agent predicts at the same ticks, so the same few (latest, earliest) recur
+    # for every pair of every evaluation and activation check.
+    start = latest + step
+    end = earliest + step * points
     count = int(np.floor((end - start) / step + 1e-9)) + 1
-    return start + step * np.arange(max(count, 0))
+    grid = start + step * np.arange(max(count, 0))
+    grid.flags.writeable = False
+    return grid
 
 
 @numba.njit(cache=True)

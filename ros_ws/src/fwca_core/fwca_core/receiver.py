@@ -138,7 +138,9 @@ class ReceiverBank:
     each sender (tests feed both the same copies), without a Python step per copy: a dense swarm
     has tens of thousands of copies per simulated second.
 
-    Every member both sends and receives (the engine's agents; the cooperative aircraft).
+    Every member both sends and receives (the engine's agents; the cooperative aircraft). What a
+    member has accepted is kept as the latest message of each sender (`mailbox(member)`, what an
+    Agent keeps of what its Receiver hands over).
 
     :param members: the agents' aircraft ids (slot k is members[k])
     :param config: the channel's ChannelConfig (max_age)
@@ -156,6 +158,8 @@ class ReceiverBank:
         self.accepted = np.zeros(count, dtype=np.int64)
         self.drops = {reason: np.zeros(count, dtype=np.int64) for reason in DROP_REASONS}
         self.last_sequence = np.full((count, count), -1, dtype=np.int64)  # receiver, sender
+        self.latest = np.full((count, count), None, dtype=object)  # receiver, sender: message
+        self.slot = {member: k for k, member in enumerate(self.members)}
         self._pending = {}  # arrival tick -> [copies (dict of arrays), messages]
         self._copies_heard = 0  # orders copies heard in one call like Receiver's counter
 
@@ -168,8 +172,8 @@ class ReceiverBank:
         """
         message_index = np.asarray(message_index, dtype=np.int64)
         receivers = np.asarray(receivers, dtype=np.int64)
-        slot = {m: k for k, m in enumerate(self.members)}
-        senders = np.array([slot[m.sender] for m in messages], dtype=np.int64)[message_index]
+        senders = np.array([self.slot[m.sender] for m in messages],
+                           dtype=np.int64)[message_index]
         stamps = np.array([m.stamp for m in messages], dtype=float)[message_index]
         sequences = np.array([m.sequence for m in messages], dtype=np.int64)[message_index]
         count = len(self.members)
@@ -193,20 +197,21 @@ class ReceiverBank:
                 ({name: values[chosen] for name, values in copies.items()}, messages))
 
     def deliver(self, tick):
-        """Return [(member slot, message)] accepted by `tick`, per receiver and sender in order.
+        """Judge every copy due by `tick`; keep the accepted in the mailboxes; return how many.
 
         Each copy is judged at its own arrival tick, as Receiver.deliver does.
         """
         arrivals = [t for t in self._pending if t <= tick]
         if not arrivals:
-            return []
+            return 0
         chunks = [chunk for t in sorted(arrivals) for chunk in self._pending.pop(t)]
         names = chunks[0][0].keys()
         copies = {n: np.concatenate([c[n] for c, _ in chunks]) for n in names}
         offsets = np.cumsum([0] + [len(m) for _, m in chunks[:-1]])
         copies['message'] = copies['message'] + np.repeat(
             offsets, [len(c['message']) for c, _ in chunks])
-        messages = [m for _, chunk_messages in chunks for m in chunk_messages]
+        messages = np.empty(sum(len(m) for _, m in chunks), dtype=object)
+        messages[:] = [m for _, chunk_messages in chunks for m in chunk_messages]
         # Receiver's heap order (tick, due, sender key, sequence, heard order), per receiver and
         # sender: the Inbox's state is per sender, so senders never affect each other.
         ordering = np.lexsort((copies['order'], copies['sequence'], copies['due'],
@@ -239,10 +244,18 @@ class ReceiverBank:
                              ('out_of_order', out_of_order)):
             self.drops[reason] += np.bincount(receiver[mask], minlength=count)
         self.accepted += np.bincount(receiver[accepted], minlength=count)
-        np.maximum.at(self.last_sequence, (receiver[accepted], sender[accepted]),
-                      sequence[accepted])
-        return [(k, messages[m]) for k, m in zip(receiver[accepted].tolist(),
-                                                 copies['message'][accepted].tolist())]
+        # Within a (receiver, sender) run the accepted sequences rise: its last accepted copy is
+        # the one the receiver keeps.
+        kept = np.flatnonzero(accepted)
+        if len(kept):
+            kept = kept[np.append(group[kept][1:] != group[kept][:-1], True)]
+            self.last_sequence[receiver[kept], sender[kept]] = sequence[kept]
+            self.latest[receiver[kept], sender[kept]] = messages[copies['message'][kept]]
+        return int(accepted.sum())
+
+    def mailbox(self, member):
+        """Return a read-only view {sender id: latest accepted message} of one member's."""
+        return Mailbox(self, self.slot[member])
 
     def counts(self, member):
         """Return one member's counts, exactly as its Receiver.counts() would."""
@@ -252,3 +265,23 @@ class ReceiverBank:
         return {'sent': int(self.heard[k]), 'delivered': int(self.accepted[k]),
                 'dropped': int(sum(reasons.values())),
                 'dropped_by_reason': dict(sorted(reasons.items()))}
+
+
+class Mailbox:
+    """One ReceiverBank member's latest accepted message per sender (get, items: like a dict)."""
+
+    def __init__(self, bank, slot):
+        self._bank = bank
+        self._slot = slot
+
+    def get(self, sender, default=None):
+        """Return the latest message accepted from `sender`, or `default`."""
+        k = self._bank.slot.get(sender)
+        message = None if k is None else self._bank.latest[self._slot, k]
+        return default if message is None else message
+
+    def items(self):
+        """Return [(sender id, message)] of every sender heard from, in member order."""
+        row = self._bank.latest[self._slot]
+        return [(self._bank.members[k], row[k])
+                for k in range(len(row)) if row[k] is not None]

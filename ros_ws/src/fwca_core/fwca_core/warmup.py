@@ -8,7 +8,7 @@ function once at start-up moves the cost to where nobody waits.
 import numpy as np
 
 from . import dynamics as dyn
-from .evaluation import pad_matrix
+from .evaluation import common_grid, pad_matrix
 from .flight import AutopilotCommand, command_row, trim
 
 
@@ -20,7 +20,8 @@ def warm_up(params):
     command_row(AutopilotCommand(mode='maneuver', bank_increment=0.5, load_factor=None), state,
                 params, speed=80.0)
     track = np.zeros((2, 3, 3))
-    pad_matrix(track, 0.0, track, 0.0, np.array([0.1, 0.2]), 0.425, 1.19, 0.1)
+    # on the (read-only, cached) grid evaluation and activation pass
+    pad_matrix(track, 0.0, track, 0.0, common_grid([0.0], 0.1, 3), 0.425, 1.19, 0.1)
 
 
 def main():
