@@ -485,11 +485,10 @@ def _scores(result, members):
     1/PAD over the positive pairs, 1/m.
     """
     by_id = {m.id: m for m in members}
-    names = [np.array(by_id[member_id].maneuvers, dtype=object) for member_id in result.members]
-    rows = result.combinations[result.order]
-    columns = [names[k][rows[:, k]] for k in range(len(names))]
+    names = [by_id[member_id].maneuvers for member_id in result.members]
+    rows = result.combinations[result.order].tolist()
     return {'members': list(result.members),
-            'combinations': [list(row) for row in zip(*columns)],
+            'combinations': [[options[k] for options, k in zip(names, row)] for row in rows],
             'touching': result.overlap[result.order].tolist(),
             'overlap_m': np.round(result.depth[result.order], 3).tolist(),
             'cost': np.round(result.cost[result.order], 6).tolist()}

@@ -131,6 +131,47 @@ def pad_matrix(positions_i, t0_i, positions_j, t0_j, times, ud_a, ud_b, step):
                        float(step))
 
 
+@numba.njit(cache=True)
+def _evaluate_kernel(positions, counts, t0s, times, ud_a, ud_b, step, combinations):
+    """PAD matrices of every pair of members, then every combination's score, in one call.
+
+    positions (n, M, K, 3): each member's options, padded to M; counts (n,) its real options.
+    Pairs in itertools.combinations order. Per combination: whether some pair touches
+    (PAD <= 0), the total overlap of the touching pairs, m, and the sum of 1/PAD of the others,
+    1/m, each summed pair by pair in order (as numpy sums a row).
+    """
+    n, widest = positions.shape[0], positions.shape[1]
+    pair_count = n * (n - 1) // 2
+    pads = np.full((pair_count, widest, widest), np.inf)
+    first = np.empty(pair_count, dtype=np.int64)
+    second = np.empty(pair_count, dtype=np.int64)
+    p = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            pads[p, :counts[i], :counts[j]] = _pad_kernel(
+                positions[i, :counts[i]], t0s[i], positions[j, :counts[j]], t0s[j], times,
+                ud_a, ud_b, step)
+            first[p], second[p] = i, j
+            p += 1
+    combination_count = combinations.shape[0]
+    overlap = np.zeros(combination_count, dtype=np.bool_)
+    depth = np.zeros(combination_count)
+    cost = np.zeros(combination_count)
+    for c in range(combination_count):
+        touching, total_depth, total_cost = False, 0.0, 0.0
+        for p in range(pair_count):
+            value = pads[p, combinations[c, first[p]], combinations[c, second[p]]]
+            if value <= 0.0:
+                touching = True
+                total_depth += -value
+                total_cost += 0.0
+            else:
+                total_depth += 0.0
+                total_cost += 1.0 / value
+        overlap[c], depth[c], cost[c] = touching, total_depth, total_cost
+    return pads, overlap, depth, cost
+
+
 def evaluate(members, ud_a, ud_b, step, points):
     """Score every combination of the members' options; return an Evaluation.
 
@@ -139,24 +180,19 @@ def evaluate(members, ud_a, ud_b, step, points):
     members = sorted(members, key=lambda m: m.id)
     ids = [m.id for m in members]
     times = common_grid([m.t0 for m in members], step, points)
-    pads = {}
-    for i, j in itertools.combinations(range(len(members)), 2):
-        a, b = members[i], members[j]
-        pads[(a.id, b.id)] = pad_matrix(a.positions, a.t0, b.positions, b.t0, times, ud_a, ud_b,
-                                        step)
+    counts = np.array([len(m.positions) for m in members], dtype=np.int64)
+    first = members[0].positions
+    positions = np.zeros((len(members), int(counts.max()), first.shape[1], 3))
+    for k, member in enumerate(members):
+        positions[k, :counts[k]] = member.positions
     choices = tuple((m.fixed,) if m.fixed is not None else tuple(range(len(m.maneuvers)))
                     for m in members)
     combinations = _combinations(choices)
-    values = []
-    for i, j in itertools.combinations(range(len(members)), 2):
-        matrix = pads[(ids[i], ids[j])]
-        values.append(matrix[combinations[:, i], combinations[:, j]])
-    values = np.stack(values, axis=1) if values else np.zeros((len(combinations), 0))
-    touching = values <= 0.0
-    overlap = touching.any(axis=1)
-    depth = np.where(touching, -values, 0.0).sum(axis=1)
-    with np.errstate(divide='ignore'):
-        cost = np.where(touching, 0.0, 1.0 / np.where(touching, 1.0, values)).sum(axis=1)
+    stacked, overlap, depth, cost = _evaluate_kernel(
+        positions, counts, np.array([float(m.t0) for m in members]), times, float(ud_a),
+        float(ud_b), float(step), combinations)
+    pads = {(ids[i], ids[j]): stacked[p, :counts[i], :counts[j]]
+            for p, (i, j) in enumerate(itertools.combinations(range(len(members)), 2))}
     index = np.arange(len(combinations))
     # lexsort: last key is primary. Rounding keeps float noise from reordering true ties.
     order = np.lexsort((index, np.round(cost, 12), np.round(depth, 9), overlap))
