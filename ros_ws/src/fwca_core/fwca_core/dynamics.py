@@ -447,6 +447,24 @@ def step_rk4(states, commands, params, dt, steps):
 
 
 @numba.njit(cache=True, error_model='numpy', fastmath=True)
+def fly_positions(states, commands, params, dt, points, out):
+    """Fly every row `points` RK4 steps of `dt` s; write the ENU position after each into out.
+
+    One compiled call for a whole prediction (a Python loop over the points costs an agent more
+    than its three trajectories do); step by step over all rows, as step_rk4 is fastest.
+
+    :param states: (N, STATE_SIZE), modified in place (the state at the last point)
+    :param out: (N, points, 3) float64, m: east, north, up
+    """
+    for k in range(points):
+        step_rk4(states, commands, params, dt, 1)
+        for i in range(states.shape[0]):
+            out[i, k, 0] = states[i, X_EAST]
+            out[i, k, 1] = states[i, X_NORTH]
+            out[i, k, 2] = -states[i, X_DOWN]
+
+
+@numba.njit(cache=True, error_model='numpy', fastmath=True)
 def outputs(states, commands, params):
     """Return the (N, OUTPUT_SIZE) outputs (airspeed, alpha, load factor, ...) of every row."""
     n = states.shape[0]

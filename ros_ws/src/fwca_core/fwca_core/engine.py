@@ -9,9 +9,10 @@ tick, in this order,
      always works on what arrived by the previous step, as the paper has it), evaluation,
      activation (whose commands the world applies);
   4. the world advances one step.
-The work of all agents is batched: one k-d tree for every threat search, one compiled RK4 call per
-predicted instant for every trajectory of every agent. Deterministic: no wall clock, no global
-random state; the channel's draws depend only on (seed, sender, receiver, sequence).
+The work of all agents is batched: one k-d tree for every threat search, one compiled RK4 call for
+every trajectory of every agent, one ReceiverBank for every agent's datalink. Deterministic: no
+wall clock, no global random state; the channel's draws depend only on (seed, sender, receiver,
+sequence).
 """
 
 from dataclasses import dataclass, field

@@ -4,9 +4,9 @@ Each trajectory is the aircraft's own 6DOF model and autopilot (`dynamics.closed
 with that aircraft's airframe parameters) flown from its present state with the maneuver's command,
 sampled at `points` instants dt = horizon / points ... horizon, each with the cone radius
 UD(dt) = a dt^2 + b dt (eq. 11). Every requested trajectory of every aircraft goes through one
-compiled RK4 call per sample instant, one RK4 step per sample: at 0.1 s steps the positions differ
-from a 0.005 s integration by under 6 cm over 5 s for every style (docs/algorithm.md), far inside
-the cones.
+compiled call (`dynamics.fly_positions`), one RK4 step per sample: at 0.1 s steps the positions
+differ from a 0.005 s integration by under 6 cm over 5 s for every style (docs/algorithm.md), far
+inside the cones.
 """
 
 from dataclasses import dataclass
@@ -68,14 +68,8 @@ def predict(requests, horizon, points):
     states = np.array([r.state for r in requests])
     commands = np.array([r.command for r in requests])
     params = np.array([r.params for r in requests])
-    step = horizon / points
     out = np.empty((len(requests), points, 3))
-    for k in range(points):
-        dyn.step_rk4(states, commands, params, step, 1)
-        # NED -> ENU
-        out[:, k, 0] = states[:, dyn.X_EAST]
-        out[:, k, 1] = states[:, dyn.X_NORTH]
-        out[:, k, 2] = -states[:, dyn.X_DOWN]
+    dyn.fly_positions(states, commands, params, horizon / points, points, out)
     return out
 
 

@@ -16,6 +16,8 @@ def warm_up(params):
     """Call each compiled function once with a trimmed aircraft of these airframe parameters."""
     state, command = trim(params, [0.0, 0.0, 1000.0], 0.0, 80.0)
     dyn.step_rk4(state[None].copy(), command[None], params[None], 0.1, 1)
+    dyn.fly_positions(state[None].copy(), command[None], params[None], 0.1, 2,
+                      np.empty((1, 2, 3)))
     dyn.outputs(state[None], command[None], params[None])
     command_row(AutopilotCommand(mode='maneuver', bank_increment=0.5, load_factor=None), state,
                 params, speed=80.0)
