@@ -70,6 +70,35 @@ def test_threat_manager_ignores_aircraft_beyond_the_neighbourhood():
     assert found == [[]]
 
 
+def test_threats_of_a_whole_swarm_at_once_are_each_hosts_own():
+    """The engine asks for every host at once, a node for its own: the same threats each.
+
+    Includes aircraft exactly at the neighbourhood radius (scored: within means <= radius) and
+    a host subset (a non-cooperative aircraft is seen but asks nothing).
+    """
+    rng = np.random.default_rng(4)
+    count = 120
+    positions = np.column_stack([rng.uniform(0, 3000, count), rng.uniform(0, 3000, count),
+                                 rng.uniform(3000, 3400, count)])
+    positions[0] = [1000.0, 1000.0, 3200.0]  # whole metres: the offsets below are exact
+    positions[1] = positions[0] + [1500.0, 0.0, 0.0]
+    positions[2] = positions[0] + [0.0, -1500.0, 0.0]
+    velocities = rng.normal(0.0, 60.0, (count, 3))
+    velocities[1] = velocities[0] - [40.0, 0.0, 0.0]  # closing on 0 along x
+    velocities[2] = velocities[0] + [0.0, 40.0, 0.0]
+    ids = [f'U{k:03d}' for k in range(count)]
+    manager = ThreatManager(3, 1500.0)
+    hosts = [k for k in range(count) if k % 7 != 3]
+    together = manager.participants(hosts, ids, positions, velocities)
+    alone = [manager.participants([h], ids, positions, velocities)[0] for h in hosts]
+    assert together == alone
+    assert sum(len(t) for t in together) > 2 * len(hosts)
+    wide = ThreatManager(100, 1500.0)
+    edge = [t.id for t in wide.participants([0, 5], ids, positions, velocities)[0]]
+    assert {'U001', 'U002'} <= set(edge)
+    assert edge == [t.id for t in wide.participants([0], ids, positions, velocities)[0]]
+
+
 # ---- generation ---------------------------------------------------------------------------
 def test_generation_turns_away_from_a_threat_passing_on_the_right():
     """A threat that will pass close on the right: the three chosen roll left (or push)."""

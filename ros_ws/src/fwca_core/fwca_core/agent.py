@@ -485,10 +485,12 @@ def _scores(result, members):
     1/PAD over the positive pairs, 1/m.
     """
     by_id = {m.id: m for m in members}
-    names = [by_id[member_id].maneuvers for member_id in result.members]
-    rows = result.combinations[result.order].tolist()
+    rows = result.combinations[result.order]
+    # Column by column through object arrays: a Python loop per row costs several times more.
+    columns = [np.array(by_id[member_id].maneuvers, dtype=object)[rows[:, k]].tolist()
+               for k, member_id in enumerate(result.members)]
     return {'members': list(result.members),
-            'combinations': [[options[k] for options, k in zip(names, row)] for row in rows],
+            'combinations': [list(row) for row in zip(*columns)],
             'touching': result.overlap[result.order].tolist(),
             'overlap_m': np.round(result.depth[result.order], 3).tolist(),
             'cost': np.round(result.cost[result.order], 6).tolist()}

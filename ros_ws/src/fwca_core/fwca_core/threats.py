@@ -82,14 +82,22 @@ class ThreatManager:
         if not len(hosts):
             return []
         tree = cKDTree(positions)
-        neighbours = tree.query_ball_point(positions[hosts], self.neighbourhood_radius)
-        counts = np.array([len(n) for n in neighbours])
-        slot = np.repeat(np.arange(len(hosts)), counts)
-        other = np.fromiter((k for near in neighbours for k in near), dtype=int,
-                            count=int(counts.sum()))
-        host = hosts[slot]
-        keep = other != host
-        slot, host, other = slot[keep], host[keep], other[keep]
+        if len(hosts) > 1:
+            # Many hosts (the in-process engine): every pair within the radius at once, as an
+            # array, both ways round; the same pairs a ball query per host finds.
+            pairs = tree.query_pairs(self.neighbourhood_radius, output_type='ndarray')
+            host_slot = np.full(len(positions), -1)
+            host_slot[hosts] = np.arange(len(hosts))
+            host = np.concatenate([pairs[:, 0], pairs[:, 1]])
+            other = np.concatenate([pairs[:, 1], pairs[:, 0]])
+            slot = host_slot[host]
+            keep = slot >= 0
+            slot, host, other = slot[keep], host[keep], other[keep]
+        else:
+            near = tree.query_ball_point(positions[hosts[0]], self.neighbourhood_radius)
+            other = np.array([k for k in near if k != hosts[0]], dtype=int)
+            host = np.full(len(other), hosts[0])
+            slot = np.zeros(len(other), dtype=int)
         dp = positions[other] - positions[host]
         dv = velocities[other] - velocities[host]
         distance = np.linalg.norm(dp, axis=1)
