@@ -93,6 +93,8 @@ def test_threats_of_a_whole_swarm_at_once_are_each_hosts_own():
     alone = [manager.participants([h], ids, positions, velocities)[0] for h in hosts]
     assert together == alone
     assert sum(len(t) for t in together) > 2 * len(hosts)
+    assert manager.participants([4, 4, 7], ids, positions, velocities) == \
+        [alone[hosts.index(4)], alone[hosts.index(4)], alone[hosts.index(7)]]
     wide = ThreatManager(100, 1500.0)
     edge = [t.id for t in wide.participants([0, 5], ids, positions, velocities)[0]]
     assert {'U001', 'U002'} <= set(edge)

@@ -228,3 +228,15 @@ def test_receiver_bank_hands_over_at_the_next_tick_at_zero_latency():
     assert bank.deliver(31) == len(slots)
     for member in members:
         assert bank.mailbox(member).get('A') is (None if member == 'A' else message)
+
+
+def test_receiver_bank_drops_copies_from_unknown_senders_and_to_oneself():
+    """As Receiver.hear: counted as 'unknown_sender', not heard, never delivered."""
+    members, channel, bank, _ = _bank_and_receivers(0.0, 0.0, 0.0, 1.0, 3)
+    messages = [Message('Z', 1, 0.0), Message('A', 1, 0.0)]
+    bank.hear_many(messages, [0, 1, 1], [1, 0, 1], [True, True, True], [0.0, 0.0, 0.0])
+    assert bank.deliver(1) == 1  # only A's copy to B
+    assert bank.counts('B')['sent'] == 1
+    assert bank.counts('B')['dropped_by_reason']['unknown_sender'] == 1
+    assert bank.counts('A')['dropped_by_reason']['unknown_sender'] == 1
+    assert bank.mailbox('A').get('A') is None

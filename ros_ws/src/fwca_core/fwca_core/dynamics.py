@@ -184,10 +184,10 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     alpha = math.atan2(bw, bu)
     # cos and sin of alpha from the velocity itself (alpha's quadrant), not from alpha
     symmetric_speed = math.sqrt(bu * bu + bw * bw)
-    if symmetric_speed > 1e-9:
+    if symmetric_speed > 0.0:
         cos_alpha, sin_alpha = bu / symmetric_speed, bw / symmetric_speed
-    else:
-        cos_alpha, sin_alpha = 1.0, 0.0
+    else:  # purely sideways: alpha is atan2's signed zero or pi
+        cos_alpha, sin_alpha = math.cos(alpha), math.sin(alpha)
     beta = math.asin(_clip(bv / airspeed, -1.0, 1.0))
     v_north = r11 * bu + r12 * bv + r13 * bw
     v_east = r21 * bu + r22 * bv + r23 * bw
@@ -292,8 +292,11 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     roll_rate_cmd = math.copysign(min(MAX_ROLL_RATE, K_BANK * abs(roll_error),
                                       math.sqrt(2.0 * roll_accel * abs(roll_error))), roll_error)
     body_roll_rate_cmd = roll_rate_cmd * cos_alpha
-    # sin(bank) cos(pitch) is r32, the rotation matrix's own element.
-    yaw_rate_cmd = roll_rate_cmd * sin_alpha + GRAVITY * r32 / airspeed * cos_alpha
+    # sin(bank) cos(pitch) without the inverse functions: r32 / |(r32, r33)| * sqrt(1 - r31^2).
+    # (Not r32 alone: RK4's inner stages see a quaternion a little off unit length.)
+    bank_pitch = r32 / max(math.sqrt(r32 * r32 + r33 * r33), 1e-12) \
+        * math.sqrt(1.0 - _clip(r31, -1.0, 1.0) ** 2)
+    yaw_rate_cmd = roll_rate_cmd * sin_alpha + GRAVITY * bank_pitch / airspeed * cos_alpha
     # Coordination (zero side force, the 'ball centred'): the yaw moment the rates need,
     # -(Cn_r r + Cn_p p) b / 2V, comes from the rudder and a small sideslip whose side force
     # cancels the rudder's: CY_beta beta + CY_rudder rudder = 0. Cn_rudder < 0, so positive
@@ -385,7 +388,7 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     if stalled and bias_rate * (alpha_cmd_raw - alpha_cmd) > 0.0:
         bias_rate = 0.0  # anti-windup: the wing cannot give more
     dx[X_PITCH_BIAS] = bias_rate
-    dx[X_ROLL_TO_GO] = 0.0 if hold else -stability_roll_rate
+    dx[X_ROLL_TO_GO] = -stability_roll_rate if mode == MODE_MANEUVER else 0.0
     saturated = throttle != throttle_raw
     dx[X_THROTTLE_INTEGRAL] = 0.0 if saturated and throttle_raw * speed_error > 0.0 \
         else K_SPEED_INTEGRAL * speed_error

@@ -3,7 +3,8 @@
 It runs on the simulated timeline the ROS graph uses: a tick is one world step (0.01 s); at each
 tick, in this order,
   1. the true state is sampled (50 Hz) for the record;
-  2. datalink copies due by now are handed to their receivers (through each one's Inbox);
+  2. datalink copies due by now are judged by their receivers' Inbox rules (ReceiverBank) and
+     the accepted ones left in each agent's mailbox;
   3. modules due now run, in the order threat management, generation, prediction (whose
      messages go into the channel: at zero latency they arrive at the next tick, so evaluation
      always works on what arrived by the previous step, as the paper has it), evaluation,

@@ -138,7 +138,8 @@ def _evaluate_kernel(positions, counts, t0s, times, ud_a, ud_b, step, combinatio
     positions (n, M, K, 3): each member's options, padded to M; counts (n,) its real options.
     Pairs in itertools.combinations order. Per combination: whether some pair touches
     (PAD <= 0), the total overlap of the touching pairs, m, and the sum of 1/PAD of the others,
-    1/m, each summed pair by pair in order (as numpy sums a row).
+    1/m, each summed pair by pair in order. (Both transports run this; for up to 7 pairs, which
+    3 participants never exceed, it is also exactly how numpy sums a row.)
     """
     n, widest = positions.shape[0], positions.shape[1]
     pair_count = n * (n - 1) // 2

@@ -112,8 +112,8 @@ def generate(styles, bank, own_position, own_velocity, threat_positions, threat_
         for (right, up), risk in zip(offsets, risks):
             norm = math.sqrt(right * right + up * up)
             if norm > MIN_OFFSET:
-                pull_right += float(risk) * right / norm
-                pull_up += float(risk) * up / norm
+                pull_right += float(risk) * (right / norm)
+                pull_up += float(risk) * (up / norm)
         # Moving toward where the threats pass is bad: score = alignment with the threats.
         for k, style in enumerate(styles):
             right, up = _escape_direction(style, bank)

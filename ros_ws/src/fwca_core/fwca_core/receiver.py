@@ -1,8 +1,9 @@
 """The receiving end of one agent's datalink: range, the channel's fate, delay, the Inbox.
 
-Both transports feed every message sent to a Receiver (`hear`) and take out what is due at each
-tick (`deliver`), so the draws, delays, drop reasons and delivery order are the same in-process
-and over DDS.
+A ROS agent feeds every message it hears to its Receiver (`hear`) and takes out what is due at
+each tick (`deliver`). The in-process engine holds every agent's reception in one ReceiverBank,
+which does the same per copy in arrays. So the draws, delays, drop reasons and delivery order are
+the same in-process and over DDS (tests hold the two to each other).
 """
 
 import heapq
@@ -63,8 +64,7 @@ class Receiver:
     def accept(self, message, sender, sequence, stamp, delivered, delay):
         """Take a copy heard in range whose fate the channel has decided; queue it if delivered.
 
-        The in-process engine decides all receivers of one message in one vectorised call and
-        comes in here; `hear` decides one copy and does the same.
+        `hear` decides one copy and comes in here (ReceiverBank.hear_many is its array twin).
         """
         self.heard += 1
         if not delivered:
@@ -167,22 +167,34 @@ class ReceiverBank:
         """Take copies heard in range whose fate the channel has decided.
 
         :param messages: the messages sent (objects with sender, sequence, stamp); copy k is of
-            messages[message_index[k]], heard by member slot receivers[k] (never its sender)
+            messages[message_index[k]], heard by member slot receivers[k]
         :param delivered, delay: the channel's decide_many() for each copy (bool, s)
+
+        A copy from a non-member, or back to its own sender, is dropped as 'unknown_sender' and
+        not heard, as Receiver.hear does (the engine sends neither).
         """
         message_index = np.asarray(message_index, dtype=np.int64)
         receivers = np.asarray(receivers, dtype=np.int64)
-        senders = np.array([self.slot[m.sender] for m in messages],
+        delivered = np.asarray(delivered, dtype=bool)
+        delay = np.asarray(delay, dtype=float)
+        senders = np.array([self.slot.get(m.sender, -1) for m in messages],
                            dtype=np.int64)[message_index]
+        count = len(self.members)
+        unknown = (senders < 0) | (senders == receivers)
+        if unknown.any():
+            self.drops['unknown_sender'] += np.bincount(receivers[unknown], minlength=count)
+            known = ~unknown
+            message_index, receivers, senders = (message_index[known], receivers[known],
+                                                 senders[known])
+            delivered, delay = delivered[known], delay[known]
         stamps = np.array([m.stamp for m in messages], dtype=float)[message_index]
         sequences = np.array([m.sequence for m in messages], dtype=np.int64)[message_index]
-        count = len(self.members)
         self.heard += np.bincount(receivers, minlength=count)
         self.lost += np.bincount(receivers[~delivered], minlength=count)
         order = self._copies_heard + np.arange(len(receivers))
         self._copies_heard += len(receivers)
-        keep = np.asarray(delivered, dtype=bool)
-        due = stamps[keep] + np.asarray(delay, dtype=float)[keep]
+        keep = delivered
+        due = stamps[keep] + delay[keep]
         stamp = stamps[keep]
         # Receiver.accept's arrival tick, elementwise: never the tick it was sent.
         tick = np.maximum(np.maximum(np.ceil((due - TIME_TOLERANCE) / self.step - 1e-9),

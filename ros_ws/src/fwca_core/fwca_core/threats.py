@@ -82,7 +82,7 @@ class ThreatManager:
         if not len(hosts):
             return []
         tree = cKDTree(positions)
-        if len(hosts) > 1:
+        if len(hosts) > 1 and len(np.unique(hosts)) == len(hosts):
             # Many hosts (the in-process engine): every pair within the radius at once, as an
             # array, both ways round; the same pairs a ball query per host finds.
             pairs = tree.query_pairs(self.neighbourhood_radius, output_type='ndarray')
@@ -94,10 +94,14 @@ class ThreatManager:
             keep = slot >= 0
             slot, host, other = slot[keep], host[keep], other[keep]
         else:
-            near = tree.query_ball_point(positions[hosts[0]], self.neighbourhood_radius)
-            other = np.array([k for k in near if k != hosts[0]], dtype=int)
-            host = np.full(len(other), hosts[0])
-            slot = np.zeros(len(other), dtype=int)
+            neighbours = tree.query_ball_point(positions[hosts], self.neighbourhood_radius)
+            counts = np.array([len(n) for n in neighbours])
+            slot = np.repeat(np.arange(len(hosts)), counts)
+            other = np.fromiter((k for near in neighbours for k in near), dtype=int,
+                                count=int(counts.sum()))
+            host = hosts[slot]
+            keep = other != host
+            slot, host, other = slot[keep], host[keep], other[keep]
         dp = positions[other] - positions[host]
         dv = velocities[other] - velocities[host]
         distance = np.linalg.norm(dp, axis=1)

@@ -8,7 +8,7 @@ function once at start-up moves the cost to where nobody waits.
 import numpy as np
 
 from . import dynamics as dyn
-from .evaluation import common_grid, pad_matrix
+from .evaluation import common_grid, evaluate, MemberOptions, pad_matrix
 from .flight import AutopilotCommand, command_row, trim
 
 
@@ -24,6 +24,8 @@ def warm_up(params):
     track = np.zeros((2, 3, 3))
     # on the (read-only, cached) grid evaluation and activation pass
     pad_matrix(track, 0.0, track, 0.0, common_grid([0.0], 0.1, 3), 0.425, 1.19, 0.1)
+    evaluate([MemberOptions('A', ['x', 'y'], track, 0.0, 10.0),
+              MemberOptions('B', ['x'], track[:1], 0.0, 10.0)], 0.425, 1.19, 0.1, 3)
 
 
 def main():
