@@ -66,21 +66,6 @@ def _cpa_offsets(own_position, own_velocity, positions, velocities, horizon):
     return offsets
 
 
-def _escape_direction(style, bank):
-    """Return the escape direction (right, up) of one style at the present bank, rad."""
-    if style.load_factor is None:  # maintain
-        return 0.0, 0.0
-    if style.load_factor < 0.0:  # dive: pushes against the present lift vector
-        return -0.5 * math.sin(bank), -0.5 * math.cos(bank)
-    new_bank = bank + style.bank_increment_rad
-    return math.sin(new_bank), math.cos(new_bank)
-
-
-def escape_directions(styles, bank):
-    """Return (9, 2) escape directions (right, up) of the styles at the present bank, rad."""
-    return np.array([_escape_direction(style, bank) for style in styles])
-
-
 @functools.lru_cache(maxsize=64)
 def _tie_rank(ids):
     """Return {style id: rank} of a pool's ids in PREFERENCE order (unknown ids last)."""
@@ -104,9 +89,8 @@ def generate(styles, bank, own_position, own_velocity, threat_positions, threat_
     """
     ids = tuple(style.id for style in styles)
     rank = _tie_rank(ids)
-    scores = [0.0] * len(styles)
+    pull_right = pull_up = 0.0
     if len(risks):
-        pull_right = pull_up = 0.0
         offsets = _cpa_offsets(own_position, own_velocity, threat_positions, threat_velocities,
                                horizon)
         for (right, up), risk in zip(offsets, risks):
@@ -114,17 +98,27 @@ def generate(styles, bank, own_position, own_velocity, threat_positions, threat_
             if norm > MIN_OFFSET:
                 pull_right += float(risk) * (right / norm)
                 pull_up += float(risk) * (up / norm)
-        # Moving toward where the threats pass is bad: score = alignment with the threats.
-        for k, style in enumerate(styles):
-            right, up = _escape_direction(style, bank)
-            scores[k] = right * pull_right + up * pull_up
-    allowed = [k for k, style_id in enumerate(ids)
-               if not (style_id == 'dive' and altitude is not None
-                       and altitude < MIN_DIVE_ALTITUDE)]
-    # Scores are rounded so that float noise never reorders geometric ties differently on
-    # different aircraft.
-    order = sorted(allowed, key=lambda k: (round(scores[k], 9), rank[ids[k]], ids[k]))
-    chosen = [ids[k] for k in order[:CHOSEN]]
+    no_dive = altitude is not None and altitude < MIN_DIVE_ALTITUDE
+    # Moving toward where the threats pass is bad: score = alignment of the style's escape
+    # direction (right, up) with the threats. Scores are rounded so that float noise never
+    # reorders geometric ties differently on different aircraft.
+    keys = []
+    for style in styles:
+        if style.id == 'dive' and no_dive:
+            continue
+        score = 0.0
+        if len(risks):
+            if style.load_factor is None:  # maintain
+                right, up = 0.0, 0.0
+            elif style.load_factor < 0.0:  # dive: pushes against the present lift vector
+                right, up = -0.5 * math.sin(bank), -0.5 * math.cos(bank)
+            else:
+                new_bank = bank + style.bank_increment_rad
+                right, up = math.sin(new_bank), math.cos(new_bank)
+            score = right * pull_right + up * pull_up
+        keys.append((round(score, 9), rank[style.id], style.id))
+    keys.sort()
+    chosen = [key[2] for key in keys[:CHOSEN]]
     if last_preferred in ids and last_preferred not in chosen:
         chosen[-1] = last_preferred
     return [style_id for style_id in ids if style_id in chosen]
