@@ -52,7 +52,7 @@ from .convert import (
     snapshot_of,
     trajectory_message,
 )
-from .executors import node_main
+from .executors import FINAL_DRAIN_S, node_main, spin_for
 from .markers import agent_markers
 from .world_node import stamp_of
 
@@ -427,9 +427,7 @@ def run_agent(node, executor):
         f'{node.ticks_processed} ticks, {node.tick_cpu:.3f} s CPU on them, '
         f'{time.process_time():.3f} s CPU in all; slowest tick {node.slowest[1]}: '
         f'{node.slowest[0] * 1e3:.1f} ms ({node.slowest[2]})')
-    end = time.monotonic() + 0.5  # let reliable delivery finish
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.05)
+    spin_for(executor, FINAL_DRAIN_S)
 
 
 def main(args=None):

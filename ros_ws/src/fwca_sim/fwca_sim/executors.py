@@ -7,9 +7,22 @@ selects the default one (to compare).
 """
 
 import os
+import time
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
+
+FINAL_DRAIN_S = 0.5  # s a node keeps spinning after its last message, for reliable delivery
+
+
+def spin_for(executor, seconds):
+    """Spin `executor` for `seconds` of wall time.
+
+    Before a participant goes away: reliable delivery of what it published last can finish.
+    """
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
 
 
 def make_executor():

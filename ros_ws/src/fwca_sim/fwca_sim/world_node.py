@@ -37,7 +37,7 @@ from fwca_core.schedule import Schedule
 from fwca_core.world import World
 
 from .convert import autopilot_command, tick_message
-from .executors import node_main
+from .executors import FINAL_DRAIN_S, node_main, spin_for
 
 # Reliable and unbounded so that the recorder loses nothing (PLATFORM.md: KEEP_LAST drops).
 # AircraftState's float64 fields from airspeed to thrust, as dynamics outputs
@@ -277,10 +277,7 @@ def run_world(node, executor):
         'commands_dropped': node.commands_dropped,
         # what every agent must have heard before it closes its books
         'datalink_published': node.datalink_published()}))
-    # Give reliable delivery a moment to finish before the participant goes away.
-    end = time.monotonic() + 0.5
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.05)
+    spin_for(executor, FINAL_DRAIN_S)
 
 
 def main(args=None):
