@@ -8,12 +8,10 @@ the same in-process and over DDS (tests hold the two to each other).
 
 import heapq
 import itertools
-import math
 
 import numpy as np
 
-from .datalink import DROP_REASONS, Inbox, stable_id_key
-from .schedule import TIME_TOLERANCE
+from .datalink import DROP_REASONS, Inbox, stable_id_key, TIME_TOLERANCE
 
 
 class Receiver:
@@ -71,12 +69,7 @@ class Receiver:
             self.lost += 1
             return False
         due = stamp + delay
-        # Never at the tick it was sent (modules of that tick have run): at zero latency a copy
-        # arrives at the next tick, whichever transport carries it. (schedule.delivery_tick,
-        # inlined: this runs for every copy of every message.)
-        step, tolerance = self.schedule.step, TIME_TOLERANCE
-        tick = max(math.ceil((due - tolerance) / step - 1e-9),
-                   math.ceil((stamp - tolerance) / step - 1e-9) + 1, 0)
+        tick = int(self.schedule.arrival_ticks(stamp, due))
         heapq.heappush(self._queue, (tick, due, stable_id_key(sender), sequence,
                                      next(self._order), message))
         return True
@@ -104,15 +97,20 @@ class Receiver:
 
     def counts(self):
         """Return this receiver's counts: heard (in range), lost, delivered, dropped by reason."""
-        snapshot = self.inbox.counts()
-        reasons = {'lost': self.lost}
-        for key, value in snapshot.items():
-            if key.startswith('dropped_'):
-                reasons[key[len('dropped_'):]] = int(value)
-        # 'sent': copies of in-range cooperative senders' messages; junk is only 'dropped'.
-        return {'sent': self.heard, 'delivered': int(snapshot.get('accepted', 0)),
-                'dropped': int(sum(reasons.values())),
-                'dropped_by_reason': dict(sorted(reasons.items()))}
+        return counts_block(self.heard, self.lost, self.inbox.accepted, self.inbox.drops)
+
+
+def counts_block(heard, lost, accepted, drops):
+    """Return one receiver's counts as summary.json has them.
+
+    'sent': copies of in-range cooperative senders' messages (junk is only 'dropped');
+    'dropped_by_reason': the channel's losses and the Inbox's drops ({reason: count}).
+    """
+    reasons = {'lost': int(lost)}
+    reasons.update({reason: int(count) for reason, count in drops.items()})
+    return {'sent': int(heard), 'delivered': int(accepted),
+            'dropped': int(sum(reasons.values())),
+            'dropped_by_reason': dict(sorted(reasons.items()))}
 
 
 def total_counts(per_receiver):
@@ -150,6 +148,7 @@ class ReceiverBank:
     def __init__(self, members, config, schedule):
         self.members = list(members)
         self.max_age = config.max_age
+        self.schedule = schedule
         self.step = schedule.step
         count = len(self.members)
         self.sender_keys = np.array([stable_id_key(m) for m in self.members], dtype=np.uint64)
@@ -196,10 +195,7 @@ class ReceiverBank:
         keep = delivered
         due = stamps[keep] + delay[keep]
         stamp = stamps[keep]
-        # Receiver.accept's arrival tick, elementwise: never the tick it was sent.
-        tick = np.maximum(np.maximum(np.ceil((due - TIME_TOLERANCE) / self.step - 1e-9),
-                                     np.ceil((stamp - TIME_TOLERANCE) / self.step - 1e-9) + 1),
-                          0).astype(np.int64)
+        tick = self.schedule.arrival_ticks(stamp, due)
         copies = {'receiver': receivers[keep], 'sender': senders[keep], 'stamp': stamp,
                   'due': due, 'sequence': sequences[keep], 'order': order[keep],
                   'message': message_index[keep], 'tick': tick}
@@ -271,12 +267,9 @@ class ReceiverBank:
 
     def counts(self, member):
         """Return one member's counts, exactly as its Receiver.counts() would."""
-        k = self.members.index(member)
-        reasons = {'lost': int(self.lost[k])}
-        reasons.update({reason: int(values[k]) for reason, values in self.drops.items()})
-        return {'sent': int(self.heard[k]), 'delivered': int(self.accepted[k]),
-                'dropped': int(sum(reasons.values())),
-                'dropped_by_reason': dict(sorted(reasons.items()))}
+        k = self.slot[member]
+        return counts_block(self.heard[k], self.lost[k], self.accepted[k],
+                            {reason: values[k] for reason, values in self.drops.items()})
 
 
 class Mailbox:

@@ -9,10 +9,9 @@ import math
 
 import numpy as np
 
-from .datalink import stable_id_key, uniforms
+from .datalink import stable_id_key, TIME_TOLERANCE, uniforms
 
 MODULES = ('threat_management', 'generation', 'prediction', 'evaluation', 'activation')
-TIME_TOLERANCE = 1e-9  # s: float rounding never costs a whole step
 
 
 def ticks_per(rate_hz, step_s):
@@ -46,6 +45,18 @@ class Schedule:
     def delivery_tick(self, due_time):
         """Return the first tick at or after a delivery time, s."""
         return max(0, math.ceil((due_time - TIME_TOLERANCE) / self.step - 1e-9))
+
+    def arrival_ticks(self, stamps, due_times):
+        """Return the ticks datalink copies sent at `stamps` and due at `due_times` arrive (s).
+
+        The delivery tick, but never the tick a copy was sent at (that tick's modules have run):
+        at zero latency a copy arrives at the next tick, whichever transport carries it. Floats
+        or arrays; an int64 array (0-d for floats).
+        """
+        stamps, due_times = np.asarray(stamps, dtype=float), np.asarray(due_times, dtype=float)
+        due_tick = np.ceil((due_times - TIME_TOLERANCE) / self.step - 1e-9)
+        sent_tick = np.ceil((stamps - TIME_TOLERANCE) / self.step - 1e-9)
+        return np.maximum(np.maximum(due_tick, sent_tick + 1), 0).astype(np.int64)
 
 
 def surveillance_positions(positions, ids, seed, tick, noise_m):
