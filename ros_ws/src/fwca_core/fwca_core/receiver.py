@@ -159,7 +159,7 @@ class ReceiverBank:
         self.last_sequence = np.full((count, count), -1, dtype=np.int64)  # receiver, sender
         self.latest = np.full((count, count), None, dtype=object)  # receiver, sender: message
         self.slot = {member: k for k, member in enumerate(self.members)}
-        self._pending = {}  # arrival tick -> [copies (dict of arrays), messages]
+        self._pending = {}  # arrival tick -> [copies: dict of arrays, the message objects too]
         self._copies_heard = 0  # orders copies heard in one call like Receiver's counter
 
     def hear_many(self, messages, message_index, receivers, delivered, delay):
@@ -196,13 +196,15 @@ class ReceiverBank:
         due = stamps[keep] + delay[keep]
         stamp = stamps[keep]
         tick = self.schedule.arrival_ticks(stamp, due)
+        objects = np.empty(len(messages), dtype=object)
+        objects[:] = messages
         copies = {'receiver': receivers[keep], 'sender': senders[keep], 'stamp': stamp,
                   'due': due, 'sequence': sequences[keep], 'order': order[keep],
-                  'message': message_index[keep], 'tick': tick}
+                  'message': objects[message_index[keep]], 'tick': tick}
         for arrival in np.unique(tick).tolist():
             chosen = tick == arrival
             self._pending.setdefault(arrival, []).append(
-                ({name: values[chosen] for name, values in copies.items()}, messages))
+                {name: values[chosen] for name, values in copies.items()})
 
     def deliver(self, tick):
         """Judge every copy due by `tick`; keep the accepted in the mailboxes; return how many.
@@ -213,13 +215,7 @@ class ReceiverBank:
         if not arrivals:
             return 0
         chunks = [chunk for t in sorted(arrivals) for chunk in self._pending.pop(t)]
-        names = chunks[0][0].keys()
-        copies = {n: np.concatenate([c[n] for c, _ in chunks]) for n in names}
-        offsets = np.cumsum([0] + [len(m) for _, m in chunks[:-1]])
-        copies['message'] = copies['message'] + np.repeat(
-            offsets, [len(c['message']) for c, _ in chunks])
-        messages = np.empty(sum(len(m) for _, m in chunks), dtype=object)
-        messages[:] = [m for _, chunk_messages in chunks for m in chunk_messages]
+        copies = {name: np.concatenate([c[name] for c in chunks]) for name in chunks[0]}
         # Receiver's heap order (tick, due, sender key, sequence, heard order), per receiver and
         # sender: the Inbox's state is per sender, so senders never affect each other.
         ordering = np.lexsort((copies['order'], copies['sequence'], copies['due'],
@@ -258,7 +254,7 @@ class ReceiverBank:
         if len(kept):
             kept = kept[np.append(group[kept][1:] != group[kept][:-1], True)]
             self.last_sequence[receiver[kept], sender[kept]] = sequence[kept]
-            self.latest[receiver[kept], sender[kept]] = messages[copies['message'][kept]]
+            self.latest[receiver[kept], sender[kept]] = copies['message'][kept]
         return int(accepted.sum())
 
     def mailbox(self, member):
