@@ -13,14 +13,7 @@ import numpy as np
 import yaml
 
 from .atmosphere import air_density, GRAVITY
-
-
-class ConfigError(ValueError):
-    """A configuration file is unreadable or invalid; `problems` holds one message per problem."""
-
-    def __init__(self, problems):
-        self.problems = list(problems)
-        super().__init__('\n'.join(self.problems))
+from .errors import ConfigError  # noqa: F401 - callers import it from here too
 
 
 @dataclass(frozen=True)

@@ -5,15 +5,15 @@ The file is checked as strictly as a scenario file: every problem is reported at
 message each, as `<file>: <field path>: <problem>`, and a ConfigError is raised.
 """
 
+import dataclasses
 from dataclasses import dataclass
 import math
-import numbers
 from pathlib import Path
 import re
 
 from . import paths
-from .airframe import ConfigError
-from .scenario import _Checker, _describe, parse_yaml
+from .errors import ConfigError
+from .strict_yaml import Checker, describe, read_yaml
 
 # Maneuver ids are reported in summary.json and on topics; '+' and '-' name the bank direction.
 MANEUVER_ID_PATTERN = re.compile(r'^[A-Za-z][A-Za-z0-9_+-]*$')
@@ -123,14 +123,7 @@ def load_algorithm_config(path=None):
     """
     path = Path(path) if path is not None else default_algorithm_config_path()
     where = str(path)
-    try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise ConfigError([f'{where}: top level: cannot read: {error.strerror or error}']) \
-            from None
-    document, problems = parse_yaml(data, where)
-    if problems and document is None:
-        raise ConfigError(problems)
+    document, problems = read_yaml(path)
     checker = _ConfigChecker(where, problems)
     config = checker.config(document, path)
     if checker.problems:
@@ -138,11 +131,11 @@ def load_algorithm_config(path=None):
     return config
 
 
-class _ConfigChecker(_Checker):
-    """The scenario checker's type and range checks, applied to config/algorithm.yaml."""
+class _ConfigChecker(Checker):
+    """The generic type and range checks, applied to config/algorithm.yaml."""
 
     def __init__(self, where, problems):
-        super().__init__(where, None, problems)
+        super().__init__(where, problems)
         self._sections = {}
 
     def section(self, name):
@@ -156,15 +149,6 @@ class _ConfigChecker(_Checker):
             return None
         field = f'{section}.{key}'
         return self.at_least(self.number(doc[key], field), field, 0.0, strict=True)
-
-    def integer(self, value, field, low, high):
-        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-            self.report(field, f'must be an integer, got {_describe(value)}')
-            return None
-        if not low <= value <= high:
-            self.report(field, f'must be between {low} and {high}, got {value}')
-            return None
-        return int(value)
 
     def config(self, document, source):
         doc = self.mapping(document, 'top level', tuple(_LAYOUT), ())
@@ -241,7 +225,7 @@ class _ConfigChecker(_Checker):
 
     def maneuvers(self, value):
         if not isinstance(value, (list, tuple)):
-            self.report('maneuvers', f'must be a list of maneuvers, got {_describe(value)}')
+            self.report('maneuvers', f'must be a list of maneuvers, got {describe(value)}')
             return None
         if len(value) < MANEUVERS_OFFERED:
             self.report('maneuvers', f'at least {MANEUVERS_OFFERED} maneuvers are needed '
@@ -292,3 +276,10 @@ class _ConfigChecker(_Checker):
             return None
         return tuple(styles)
 
+
+
+def with_scenario_surveillance(algorithm, scenario):
+    """Return the algorithm config with the scenario's surveillance noise, when it sets one."""
+    if scenario.surveillance_noise is None:
+        return algorithm
+    return dataclasses.replace(algorithm, surveillance_noise_m=scenario.surveillance_noise)

@@ -25,7 +25,7 @@ import numpy as np
 from . import dynamics as dyn
 from .agent import Agent
 from .airframe import P_WING_SPAN
-from .algorithm_config import load_algorithm_config
+from .algorithm_config import load_algorithm_config, with_scenario_surveillance
 from .datalink import ChannelConfig, DatalinkChannel
 from .modules import run_modules, Snapshot
 from .receiver import ReceiverBank, total_counts
@@ -63,14 +63,15 @@ class Engine:
 
     :param scenario: a loaded Scenario
     :param config_dir: folder with airframes/ and algorithm.yaml
-    :param seed, latency, loss: override the scenario's datalink values when not None
+    :param seed, latency, jitter, loss: override the scenario's datalink values when not None
     :param avoidance: False flies the baseline (no agents)
     """
 
     def __init__(self, scenario, config_dir, algorithm=None, seed=None, latency=None,
-                 loss=None, avoidance=True):
+                 loss=None, avoidance=True, jitter=None):
         self.scenario = scenario
-        self.algorithm = algorithm or load_algorithm_config(Path(config_dir) / 'algorithm.yaml')
+        self.algorithm = with_scenario_surveillance(
+            algorithm or load_algorithm_config(Path(config_dir) / 'algorithm.yaml'), scenario)
         step = self.algorithm.integration_step_s
         self.world = World(scenario, config_dir, step)
         self.ids = self.world.ids
@@ -80,7 +81,8 @@ class Engine:
         link = scenario.datalink
         self.seed = link.seed if seed is None else seed
         channel_config = ChannelConfig(
-            latency=link.latency if latency is None else latency, jitter=link.jitter,
+            latency=link.latency if latency is None else latency,
+            jitter=link.jitter if jitter is None else jitter,
             loss=link.loss if loss is None else loss, seed=self.seed,
             max_age=self.algorithm.message_max_age_s)
         self.channel = DatalinkChannel(channel_config)

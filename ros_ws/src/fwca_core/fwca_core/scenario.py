@@ -8,18 +8,16 @@ hand-edited file can be fixed in one pass.
 """
 
 from dataclasses import dataclass
-import difflib
 import math
 import numbers
 from pathlib import Path
 import re
 
-import yaml
-from yaml.reader import ReaderError
-
 from . import paths
-from .airframe import airframe_path, available_airframes, ConfigError, load_airframe
+from .airframe import airframe_path, available_airframes, load_airframe
 from .atmosphere import TROPOPAUSE_ALTITUDE
+from .errors import ConfigError
+from .strict_yaml import Checker, describe, fmt, read_yaml, SEQUENCES
 
 DEFAULT_AIRFRAME = 'paper_uav'
 # Ids become ROS names (/<id>/truth), which must start with a letter and hold only [A-Za-z0-9_].
@@ -28,15 +26,12 @@ ID_PATTERN = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 MAX_SEED = 2 ** 63 - 1
 
 _TOP_REQUIRED = ('name', 'duration', 'safe_distance', 'aircraft')
-_TOP_OPTIONAL = ('description', 'dsd', 'datalink')
+_TOP_OPTIONAL = ('description', 'dsd', 'datalink', 'surveillance')
+_SURVEILLANCE_OPTIONAL = ('noise',)
 _DATALINK_OPTIONAL = ('latency', 'jitter', 'loss', 'seed')
 _AIRCRAFT_REQUIRED = ('id', 'position', 'heading', 'speed')
 _AIRCRAFT_OPTIONAL = ('type', 'climb_rate', 'pitch', 'bank', 'cooperative', 'events')
 _EVENT_REQUIRED = ('t', 'heading')
-# YAML gives lists; scenario_from_dict callers may also pass tuples.
-_SEQUENCES = (list, tuple)
-# Unquoted yes/no/on/off are booleans in YAML 1.1 (what PyYAML reads); say so when it bites.
-_YAML_BOOLEAN_WORDS = ('yes', 'no', 'on', 'off', 'true', 'false')
 
 
 class ScenarioError(ConfigError):
@@ -93,7 +88,8 @@ class Scenario:
 
     duration: s of simulated time; safe_distance: m, the separation the run is judged by; dsd: m,
     the desired separation distance, or None when the file leaves it to the default (the dsd of
-    config/algorithm.yaml); source: the file it came from.
+    config/algorithm.yaml); source: the file it came from; surveillance_noise: m, the standard
+    deviation of the surveillance position noise, or None for config/algorithm.yaml's.
     """
 
     name: str
@@ -104,62 +100,12 @@ class Scenario:
     datalink: DatalinkConfig
     aircraft: tuple[AircraftSpec, ...]
     source: Path
+    surveillance_noise: float | None = None
 
     @property
     def aircraft_ids(self):
         """Return the aircraft ids in file order."""
         return tuple(spec.id for spec in self.aircraft)
-
-
-class _StrictLoader(yaml.SafeLoader):
-    """A SafeLoader that records duplicate mapping keys, which PyYAML silently overwrites."""
-
-    def __init__(self, stream):
-        super().__init__(stream)
-        self.duplicate_keys = []
-
-    def construct_mapping(self, node, deep=False):
-        """Build a mapping as SafeLoader does, noting every key seen twice with its line."""
-        seen = set()
-        for key_node, _ in node.value:
-            if key_node.tag == 'tag:yaml.org,2002:merge':
-                continue  # '<<' merge keys are expanded by SafeLoader, not duplicates
-            try:
-                key = self.construct_object(key_node, deep=True)
-                hash(key)
-            except (yaml.YAMLError, TypeError):
-                continue
-            if key in seen:
-                self.duplicate_keys.append((key, key_node.start_mark.line + 1))
-            seen.add(key)
-        return super().construct_mapping(node, deep=deep)
-
-
-def parse_yaml(data, where):
-    """Parse the bytes of one YAML file strictly; return (document, problems).
-
-    `where` names the file in messages. A syntax error, text that is not UTF-8 or more than one
-    document gives (None, [message]); duplicate keys give the document and one message each.
-    """
-    loader = None
-    try:
-        # The reader decodes in the constructor, so a file that is not UTF-8 fails here.
-        loader = _StrictLoader(data)
-        document = loader.get_single_data()
-    except ReaderError as error:
-        return None, [f'{where}: byte {error.position}: not valid YAML: not UTF-8 text '
-                      f'({error.reason})']
-    except yaml.YAMLError as error:
-        mark = getattr(error, 'problem_mark', None)
-        place = f'line {mark.line + 1}, column {mark.column + 1}' if mark else 'top level'
-        problem = getattr(error, 'problem', None) or str(error)
-        return None, [f'{where}: {place}: not valid YAML: {problem}']
-    finally:
-        if loader is not None:
-            loader.dispose()
-    problems = [f'{where}: line {line}: duplicate key {key!r} (YAML would keep only the last one)'
-                for key, line in loader.duplicate_keys]
-    return document, problems
 
 
 def load_scenario(path, config_dir=None):
@@ -169,16 +115,11 @@ def load_scenario(path, config_dir=None):
     listing every problem found, each naming the file, the field and the problem.
     """
     path = Path(path)
-    where = str(path)
     try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise ScenarioError([f'{where}: top level: cannot read: {error.strerror or error}']) \
-            from None
-    document, problems = parse_yaml(data, where)
-    if problems and document is None:
-        raise ScenarioError(problems)
-    return _build(document, where, path, config_dir, problems)
+        document, problems = read_yaml(path)
+    except ConfigError as error:
+        raise ScenarioError(error.problems) from None
+    return _build(document, str(path), path, config_dir, problems)
 
 
 def scenario_from_dict(document, source_name, config_dir=None):
@@ -198,125 +139,13 @@ def _build(document, where, source, config_dir, problems):
     return scenario
 
 
-def _join(prefix, key):
-    return f'{prefix}.{key}' if prefix else str(key)
-
-
-def _describe(value):
-    """Spell a YAML value the way the user wrote it, for 'got ...' in messages."""
-    if value is None:
-        return 'null'
-    if isinstance(value, bool):
-        return f'{str(value).lower()} (a boolean)'
-    if isinstance(value, str):
-        return f'{value!r} (a string)'
-    if isinstance(value, _SEQUENCES):
-        return 'a list'
-    if isinstance(value, dict):
-        return 'a mapping'
-    return repr(value)
-
-
-def _looks_numeric(text):
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
-def _fmt(number):
-    return f'{number:g}'
-
-
-class _Checker:
-    """Collects the problems of one document while building its dataclasses."""
+class _Checker(Checker):
+    """Collects the problems of one scenario document while building its dataclasses."""
 
     def __init__(self, where, config_dir, problems):
-        self.where = where
+        super().__init__(where, problems)
         self.config_dir = Path(config_dir) if config_dir is not None else paths.config_dir()
-        self.problems = list(problems)
         self._airframes = {}
-
-    def report(self, field, problem):
-        self.problems.append(f'{self.where}: {field}: {problem}')
-
-    # Generic shape checks. Each returns the value, or None after reporting a problem.
-
-    def mapping(self, value, field, required, optional):
-        """Check a mapping's type and keys; return it, or None if it is not a mapping."""
-        if not isinstance(value, dict):
-            if value is None and field == 'top level':
-                self.report(field, 'the file is empty (no YAML document)')
-            else:
-                self.report(field, f'must be a mapping, got {_describe(value)}')
-            return None
-        allowed = required + optional
-        for key in value:
-            if key in allowed:
-                continue
-            hint = ''
-            if isinstance(key, str):
-                close = difflib.get_close_matches(key, allowed, n=1)
-                hint = f' (did you mean {close[0]!r}?)' if close else ''
-            prefix = '' if field == 'top level' else field
-            self.report(_join(prefix, key), f'unknown key{hint}; allowed: {", ".join(allowed)}')
-        for key in required:
-            if key not in value:
-                self.report(_join('' if field == 'top level' else field, key),
-                            'required key is missing')
-        return value
-
-    def number(self, value, field):
-        """Return a finite number as float; bool is not a number, int is accepted."""
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            hint = ''
-            if isinstance(value, str) and _looks_numeric(value):
-                hint = '; write it unquoted'
-                if 'e' in value.lower():
-                    # PyYAML reads 1e3 (no dot) as a string: YAML 1.1 needs 1.0e+3.
-                    hint += ', with exponents as 1.0e+3'
-            self.report(field, f'must be a number, got {_describe(value)}{hint}')
-            return None
-        try:
-            result = float(value)
-        except OverflowError:
-            result = math.inf
-        if not math.isfinite(result):
-            self.report(field, f'must be finite, got {value!r}')
-            return None
-        return result
-
-    def string(self, value, field):
-        """Return a string; say so when YAML turned an unquoted word into a boolean."""
-        if isinstance(value, str):
-            return value
-        if isinstance(value, bool):
-            self.report(field, f'must be a string, got {str(value).lower()}: quote it, YAML '
-                               f'reads unquoted {"/".join(_YAML_BOOLEAN_WORDS)} as booleans')
-        else:
-            self.report(field, f'must be a string, got {_describe(value)}')
-        return None
-
-    def at_least(self, value, field, low, strict):
-        """Return the value if it is > low (strict) or >= low, else report and return None."""
-        if value is None:
-            return None
-        if value > low or (not strict and value == low):
-            return value
-        self.report(field, f'must be {">" if strict else ">="} {_fmt(low)}, got {_fmt(value)}')
-        return None
-
-    def angle(self, value, field, low, high, closed_low):
-        """Return an angle in [low, high) (closed_low) or (low, high), else report, None."""
-        if value is None:
-            return None
-        inside = (low <= value if closed_low else low < value) and value < high
-        if inside:
-            return value
-        interval = f'{"[" if closed_low else "("}{_fmt(low)}, {_fmt(high)})'
-        self.report(field, f'must be in {interval} deg, got {_fmt(value)}')
-        return None
 
     # The format itself.
 
@@ -347,12 +176,23 @@ class _Checker:
         if doc.get('dsd') is not None:
             dsd = self.at_least(self.number(doc['dsd'], 'dsd'), 'dsd', 0.0, strict=False)
         datalink = self.datalink(doc['datalink']) if 'datalink' in doc else DatalinkConfig()
+        surveillance_noise = self.surveillance(doc['surveillance']) \
+            if 'surveillance' in doc else None
         aircraft = self.aircraft_list(doc['aircraft'], duration) if 'aircraft' in doc else None
         if self.problems:
             return None
         return Scenario(name=name, description=description, duration=duration,
                         safe_distance=safe_distance, dsd=dsd, datalink=datalink,
-                        aircraft=aircraft, source=source)
+                        aircraft=aircraft, source=source,
+                        surveillance_noise=surveillance_noise)
+
+    def surveillance(self, value):
+        """Check the surveillance section; return its noise, m, or None."""
+        doc = self.mapping(value, 'surveillance', (), _SURVEILLANCE_OPTIONAL)
+        if doc is None or 'noise' not in doc:
+            return None
+        return self.at_least(self.number(doc['noise'], 'surveillance.noise'),
+                             'surveillance.noise', 0.0, strict=False)
 
     def datalink(self, value):
         doc = self.mapping(value, 'datalink', (), _DATALINK_OPTIONAL)
@@ -368,7 +208,7 @@ class _Checker:
             loss = self.number(doc['loss'], 'datalink.loss')
             if loss is not None and not 0.0 <= loss <= 1.0:
                 self.report('datalink.loss', f'must be between 0 and 1 (a probability), '
-                                             f'got {_fmt(loss)}')
+                                             f'got {fmt(loss)}')
             values['loss'] = loss
         if 'seed' in doc:
             seed = doc['seed']
@@ -377,15 +217,15 @@ class _Checker:
                 values['seed'] = int(seed)
             else:
                 self.report('datalink.seed', f'must be a non-negative integer (at most 2^63 - 1),'
-                                             f' got {_describe(seed)}')
+                                             f' got {describe(seed)}')
                 values['seed'] = None
         if any(v is None for v in values.values()):
             return None
         return DatalinkConfig(**values)
 
     def aircraft_list(self, value, duration):
-        if not isinstance(value, _SEQUENCES):
-            self.report('aircraft', f'must be a list of aircraft, got {_describe(value)}')
+        if not isinstance(value, SEQUENCES):
+            self.report('aircraft', f'must be a list of aircraft, got {describe(value)}')
             return None
         if len(value) < 2:
             self.report('aircraft', f'at least two aircraft are needed, got {len(value)}')
@@ -498,8 +338,8 @@ class _Checker:
         if speed is not None and climb_rate is not None and abs(climb_rate) >= speed:
             # Speed is horizontal: |climb_rate| >= speed is a flight path 45 deg or steeper.
             self.report(field('climb_rate'),
-                        f'|climb_rate| ({_fmt(abs(climb_rate))} m/s) must be less than speed '
-                        f'({_fmt(speed)} m/s): a flight path of 45 deg or steeper')
+                        f'|climb_rate| ({fmt(abs(climb_rate))} m/s) must be less than speed '
+                        f'({fmt(speed)} m/s): a flight path of 45 deg or steeper')
             ok = False
         elif speed is not None and climb_rate is not None and airframe is not None \
                 and position is not None:
@@ -510,7 +350,7 @@ class _Checker:
             cooperative = doc['cooperative']
             if not isinstance(cooperative, bool):
                 self.report(field('cooperative'),
-                            f'must be true or false, got {_describe(cooperative)}')
+                            f'must be true or false, got {describe(cooperative)}')
                 ok = False
 
         events = self.events(doc['events'], field('events'), duration) if 'events' in doc \
@@ -525,8 +365,8 @@ class _Checker:
                             events=events)
 
     def position(self, value, field):
-        if not isinstance(value, _SEQUENCES) or len(value) != 3:
-            count = f'{len(value)} items' if isinstance(value, _SEQUENCES) else _describe(value)
+        if not isinstance(value, SEQUENCES) or len(value) != 3:
+            count = f'{len(value)} items' if isinstance(value, SEQUENCES) else describe(value)
             self.report(field, f'must be a list of 3 numbers [east, north, up] in m, got {count}')
             return None
         coordinates = [self.number(item, f'{field}[{index}]') for index, item in enumerate(value)]
@@ -534,37 +374,37 @@ class _Checker:
             return None
         altitude = coordinates[2]
         if altitude <= 0.0:
-            self.report(f'{field}[2]', f'z = {_fmt(altitude)} m is underground: z is the '
+            self.report(f'{field}[2]', f'z = {fmt(altitude)} m is underground: z is the '
                                        f'altitude (up), it must be > 0')
             return None
         if altitude > TROPOPAUSE_ALTITUDE:
             # The atmosphere model is the troposphere only; above it the density would be wrong.
-            self.report(f'{field}[2]', f'z = {_fmt(altitude)} m is above the ceiling of the '
-                                       f'atmosphere model ({_fmt(TROPOPAUSE_ALTITUDE)} m)')
+            self.report(f'{field}[2]', f'z = {fmt(altitude)} m is above the ceiling of the '
+                                       f'atmosphere model ({fmt(TROPOPAUSE_ALTITUDE)} m)')
             return None
         return tuple(coordinates)
 
     def flyable(self, speed, climb_rate, altitude, airframe, field):
         """Check the airspeed against the airframe's 1 g stall speed and maximum speed."""
         airspeed = math.hypot(speed, climb_rate)
-        said = f'{_fmt(speed)} m/s' if climb_rate == 0.0 else \
-            f'airspeed {airspeed:.1f} m/s (speed {_fmt(speed)} m/s, climb_rate ' \
-            f'{_fmt(climb_rate)} m/s)'
+        said = f'{fmt(speed)} m/s' if climb_rate == 0.0 else \
+            f'airspeed {airspeed:.1f} m/s (speed {fmt(speed)} m/s, climb_rate ' \
+            f'{fmt(climb_rate)} m/s)'
         stall = airframe.stall_speed(altitude)
         if airspeed < stall:
             self.report(field, f'{said} is below the stall speed of {airframe.name} at '
-                               f'{_fmt(altitude)} m ({stall:.1f} m/s at 1 g)')
+                               f'{fmt(altitude)} m ({stall:.1f} m/s at 1 g)')
             return False
         if airspeed > airframe.max_speed:
             self.report(field, f'{said} is above the maximum speed of {airframe.name} '
-                               f'({_fmt(airframe.max_speed)} m/s)')
+                               f'({fmt(airframe.max_speed)} m/s)')
             return False
         return True
 
     def events(self, value, prefix, duration):
-        if not isinstance(value, _SEQUENCES):
+        if not isinstance(value, SEQUENCES):
             self.report(prefix, f'must be a list of {{t, heading}} events, got '
-                                f'{_describe(value)}')
+                                f'{describe(value)}')
             return None
         events, ok, last = [], True, None
         for index, entry in enumerate(value):
@@ -577,12 +417,12 @@ class _Checker:
             if 't' in doc:
                 t = self.number(doc['t'], f'{where}.t')
                 if t is not None and duration is not None and not 0.0 <= t <= duration:
-                    self.report(f'{where}.t', f'must be in [0, duration = {_fmt(duration)}] s, '
-                                              f'got {_fmt(t)}')
+                    self.report(f'{where}.t', f'must be in [0, duration = {fmt(duration)}] s, '
+                                              f'got {fmt(t)}')
                     t = None
                 elif t is not None and last is not None and t <= last[1]:
                     self.report(f'{where}.t', f'must be later than {last[0]}.t = '
-                                              f'{_fmt(last[1])} s: events go in increasing '
+                                              f'{fmt(last[1])} s: events go in increasing '
                                               f'time order')
                     t = None
                 if t is not None:

@@ -31,7 +31,11 @@ from visualization_msgs.msg import MarkerArray
 from fwca_core import dynamics as dyn
 from fwca_core.agent import Agent
 from fwca_core.airframe import ConfigError
-from fwca_core.algorithm_config import load_algorithm_config, ManeuverStyle
+from fwca_core.algorithm_config import (
+    load_algorithm_config,
+    ManeuverStyle,
+    with_scenario_surveillance,
+)
 from fwca_core.datalink import ChannelConfig, DatalinkChannel
 from fwca_core.flight import hold_command_of
 from fwca_core.modules import run_modules
@@ -108,8 +112,9 @@ class AgentNode(Node):
         self.expected_recorders = self._declare(
             'wait_for_recorders', 0, 'start only when this many recorders hear every topic')
         self.scenario = load_scenario(scenario_file, config)
-        self.algorithm = self._algorithm_parameters(load_algorithm_config(
-            f'{config}/algorithm.yaml'))
+        # The scenario's surveillance section is the default; a ROS parameter overrides it.
+        self.algorithm = self._algorithm_parameters(with_scenario_surveillance(
+            load_algorithm_config(f'{config}/algorithm.yaml'), self.scenario))
         ids = list(self.scenario.aircraft_ids)
         if self.aircraft_id not in ids:
             raise ConfigError([f'{scenario_file}: no aircraft {self.aircraft_id!r} (parameter '
