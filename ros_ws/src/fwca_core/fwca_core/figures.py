@@ -120,7 +120,7 @@ def aircraft_colours(count):
     return [turbo(k / (count - 1)) for k in range(count)]
 
 
-def _new_figure():
+def new_figure():
     """Return an empty FIGURE_SIZE Figure on an Agg canvas (no pyplot, no window)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -182,7 +182,7 @@ def _legend_columns(count):
 
 def plot_paths_3d(run, max_samples=MAX_SAMPLES):
     """Return the Figure of the 3D flight paths (x east, y north, z altitude, m)."""
-    fig = _new_figure()
+    fig = new_figure()
     ax = fig.add_axes((0.0, 0.02, 0.74, 0.9), projection='3d')
     colours = aircraft_colours(len(run.ids))
     _, positions = _subsample(run, max_samples)
@@ -325,7 +325,7 @@ def plot_top_view(run, max_samples=MAX_SAMPLES):
     """
     from matplotlib.patches import Rectangle
     from matplotlib.ticker import MaxNLocator
-    fig = _new_figure()
+    fig = new_figure()
     colours = aircraft_colours(len(run.ids))
     _, positions = _subsample(run, max_samples)
     points = list(_event_points(run))
@@ -401,7 +401,7 @@ def plot_distance(run, max_samples=MAX_SAMPLES, highlighted=HIGHLIGHTED_PAIRS):
     """
     from matplotlib.collections import LineCollection
     from matplotlib.lines import Line2D
-    fig = _new_figure()
+    fig = new_figure()
     grid = fig.add_gridspec(2, 1, height_ratios=(1, 2), left=0.08, right=0.76, bottom=0.08,
                             top=0.93, hspace=0.12)
     overview = fig.add_subplot(grid[0])
@@ -481,7 +481,7 @@ def plot_min_distance_table(run):
     Ids head the rows and columns; cells below the safe distance are filled light red, below MASD
     dark red; the diagonal shows '-'.
     """
-    fig = _new_figure()
+    fig = new_figure()
     ax = fig.add_axes((0.04, 0.1, 0.92, 0.8))
     ax.axis('off')
     matrix = distance_matrix(run)

@@ -304,6 +304,97 @@ def command_agent(options):
     return subprocess.call(args, env=launcher.graph_environment(None))
 
 
+def command_campaign_run(options):
+    """Fly a Monte Carlo campaign on Dask; write results.parquet and the report."""
+    from fwca_core.campaign import load_spec
+    from fwca_core.campaign_report import write_report
+    from fwca_core.campaign_runner import run_campaign
+    problems = []
+    if options.workers is not None and options.workers < 1:
+        problems.append(f'--workers: must be >= 1, got {options.workers}')
+    if options.workers is not None and options.scheduler:
+        problems.append('--workers: the workers of an existing cluster (--scheduler) are its '
+                        'own; give one of the two')
+    try:
+        spec = load_spec(options.spec, config_dir())
+    except ConfigError as error:
+        problems += error.problems
+    if problems:
+        print('\n'.join(problems), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    out = Path(options.out)
+    units = len(spec.work())
+    print(f'fwca: campaign {spec.name}: {units} encounters x {len(spec.conditions)} '
+          f'conditions x 2 arms -> {out}', flush=True)
+    try:
+        flown = run_campaign(spec, out, config_dir(), workers=options.workers,
+                             scheduler=options.scheduler, resume=options.resume)
+    except ConfigError as error:
+        print('\n'.join(error.problems), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f'\nfwca: interrupted; every row that arrived is in {out}; '
+              f'`tools/fwca campaign run {options.spec} --out {out} --resume` finishes it',
+              file=sys.stderr)
+        return 130
+    report = write_report(out, spec.name)
+    o = report['overall']
+    print(f'fwca: {flown} encounters flown now; overall: {o["encounters"]} paired flights, '
+          f'lost separation avoidance {o["los_avoidance"]}, baseline {o["los_baseline"]}, '
+          f'risk ratio {o["risk_ratio"]} (95 % {o["risk_ratio_ci95"]}), errors {o["errors"]}; '
+          f'report {out / "report.md"}')
+    return 0
+
+
+def command_campaign_report(options):
+    """Recompute a campaign's report from its results.parquet alone."""
+    from fwca_core.campaign_report import write_report
+    from fwca_core.campaign_runner import RESULTS
+    out = Path(options.dir)
+    if not (out / RESULTS).is_file():
+        print(f'fwca: {out}: no {RESULTS} (not a campaign folder, or nothing flown yet)',
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    write_report(out)
+    print(f'fwca: wrote {out / "report.md"}, {out / "report.json"} and the figures')
+    return 0
+
+
+def command_campaign_export(options):
+    """Write one encounter of a campaign as an ordinary scenario file."""
+    import yaml
+    from fwca_core.campaign import encounter_scenario_document, find_unit
+    from fwca_core.campaign_runner import load_folder_spec
+    try:
+        spec = load_folder_spec(options.dir, config_dir())
+        unit = find_unit(spec, options.encounter)
+    except ConfigError as error:
+        print('\n'.join(error.problems), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not 0 <= options.condition < len(spec.conditions):
+        print(f'--condition: must be in [0, {len(spec.conditions) - 1}], got '
+              f'{options.condition}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    condition = spec.conditions[options.condition]
+    document = encounter_scenario_document(spec, spec.work()[unit], condition)
+    target = Path(options.out or f'{options.encounter}-c{condition.index}.yaml')
+    header = (f'# Encounter {options.encounter} of campaign {spec.name} (seed {spec.seed}), '
+              f'condition {condition.index}:\n# latency {condition.latency:g} s, jitter '
+              f'{condition.jitter:g} s, loss {condition.loss:g}, surveillance noise '
+              f'{condition.surveillance_noise:g} m, strategy {condition.strategy}.\n'
+              f'# `tools/fwca sim` and `tools/fwca run` fly it to the campaign\'s result.\n')
+    target.write_text(header + yaml.safe_dump(document, sort_keys=False))
+    print(f'fwca: wrote {target}')
+    return 0
+
+
+def command_campaign_worker(options):
+    """Run a Dask worker for an existing scheduler from this checkout's environment."""
+    args = [sys.executable, '-m', 'distributed.cli.dask_worker', options.scheduler,
+            '--nthreads', '1', '--nworkers', str(options.nworkers)]
+    return subprocess.call(args)
+
+
 def command_test(options):
     """Run the lint and the whole test suite."""
     root = project_root()
@@ -396,6 +487,49 @@ def build_parser():
     agent.add_argument('ros_args', nargs=argparse.REMAINDER,
                        help='extra arguments for the node (e.g. --ros-args -p seed:=3)')
     agent.set_defaults(handler=command_agent)
+
+    campaign = commands.add_parser(
+        'campaign', help='Monte Carlo encounter campaigns on Dask: run, report, export',
+        description='Fly many seeded encounters with avoidance and as the baseline under a '
+        'grid of conditions; report rates, risk ratios and the worst cases.')
+    verbs = campaign.add_subparsers(dest='verb', required=True, metavar='VERB')
+    crun = verbs.add_parser('run', help='fly a campaign spec',
+                            description='Fly every encounter of SPEC.yaml under every '
+                            'condition; write DIR/results.parquet, report.md, report.json and '
+                            'the figures.')
+    crun.add_argument('spec', metavar='SPEC.yaml')
+    crun.add_argument('--out', required=True, metavar='DIR', help='the campaign folder')
+    crun.add_argument('--workers', type=int, default=None, metavar='N',
+                      help='worker processes of the embedded LocalCluster (default: one per '
+                      'core)')
+    crun.add_argument('--scheduler', default=None, metavar='ADDRESS',
+                      help='run on an existing Dask cluster (e.g. tcp://host:8786)')
+    crun.add_argument('--resume', action='store_true',
+                      help='finish an interrupted campaign in DIR (same spec)')
+    crun.set_defaults(handler=command_campaign_run)
+    creport = verbs.add_parser('report', help="recompute a campaign's report",
+                               description='Recompute DIR/report.md, report.json and the '
+                               'figures from DIR/results.parquet alone.')
+    creport.add_argument('dir', metavar='DIR')
+    creport.set_defaults(handler=command_campaign_report)
+    cexport = verbs.add_parser('export', help='write one encounter as a scenario file',
+                               description='Write encounter K (an `encounter` value of '
+                               'DIR/results.parquet) as an ordinary scenario file that run '
+                               'and sim fly to the campaign\'s result.')
+    cexport.add_argument('dir', metavar='DIR')
+    cexport.add_argument('encounter', metavar='K')
+    cexport.add_argument('--condition', type=int, default=0, metavar='C',
+                         help="the condition whose datalink the file carries (default 0)")
+    cexport.add_argument('--out', metavar='FILE', help='default: K-cC.yaml here')
+    cexport.set_defaults(handler=command_campaign_export)
+    cworker = verbs.add_parser('worker', help='a Dask worker for an existing scheduler',
+                               description='Start `dask worker ADDRESS` from this checkout\'s '
+                               'environment (single-threaded processes), for campaigns run '
+                               'with --scheduler ADDRESS.')
+    cworker.add_argument('scheduler', metavar='ADDRESS')
+    cworker.add_argument('--nworkers', type=int, default=1, metavar='N',
+                         help='worker processes (default 1)')
+    cworker.set_defaults(handler=command_campaign_worker)
 
     test = commands.add_parser('test', help='run the lint and the whole test suite',
                                description='ruff, then pytest on tests/ (what CI runs).')

@@ -1,0 +1,279 @@
+"""Running a campaign on Dask distributed, with results in Parquet (docs/campaigns.md).
+
+`run_campaign` starts an embedded LocalCluster (one single-threaded worker process per core, or
+`workers`) or joins an existing scheduler, hands every unit of work (one encounter under every
+condition, campaign.fly_encounter) to the workers, and writes rows as they arrive:
+
+- `DIR/parts/part-NNNNNN.parquet`: batches, each a complete Parquet file written to a temporary
+  name and renamed, so an interruption never leaves a half-written batch;
+- `DIR/results.parquet`: every row of the complete units, sorted by (unit, condition, arm),
+  rebuilt from itself and the parts at the end (and when interrupted), after which the parts are
+  removed; its content does not depend on arrival order;
+- `DIR/spec.yaml` (the spec as given) and `DIR/campaign.json` (seed, config digest), which
+  `--resume`, `campaign report` and `campaign export` read;
+- `DIR/errors/<encounter>-c<condition>-<arm>.txt`: the traceback of every error row.
+
+`--resume` skips the units whose rows are already in the parts. Workers keep numba's kernels
+loaded: a worker process is started once, never per encounter.
+"""
+
+import json
+import logging
+import math
+import os
+from pathlib import Path
+import sys
+import time
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import yaml
+
+from .campaign import ARMS, CampaignError, config_digest, fly_encounter, spec_from_dict
+
+RESULTS = 'results.parquet'
+PARTS = 'parts'
+FLUSH_EVERY_S = 10.0  # a batch is written at least this often while rows arrive
+FLUSH_ROWS = 500
+
+# The table's columns and types (docs/campaigns.md documents each).
+SCHEMA = pa.schema([
+    ('unit', pa.int64()), ('encounter', pa.string()), ('family', pa.string()),
+    ('k', pa.int64()), ('n_aircraft', pa.int64()), ('cooperative', pa.int64()),
+    ('condition', pa.int64()), ('latency', pa.float64()), ('jitter', pa.float64()),
+    ('loss', pa.float64()), ('surveillance_noise', pa.float64()), ('strategy', pa.string()),
+    ('arm', pa.string()), ('safe_distance', pa.float64()), ('duration', pa.float64()),
+    ('datalink_seed', pa.int64()), ('min_distance', pa.float64()),
+    ('closest_pair', pa.string()), ('t_closest', pa.float64()), ('los', pa.bool_()),
+    ('nmac', pa.bool_()), ('collision', pa.bool_()), ('activations', pa.int64()),
+    ('maneuvered', pa.int64()), ('switches', pa.int64()), ('reversals', pa.int64()),
+    ('error', pa.string()), ('wall_s', pa.float64()),
+])
+TIMING_COLUMNS = ('wall_s',)
+
+
+def _worker_digest(config_dir=None):
+    from . import paths
+    return config_digest(config_dir or paths.config_dir())
+
+
+def prepare_folder(spec, out, config_dir, resume):
+    """Create or check the campaign folder; return the units already done (a set)."""
+    out = Path(out)
+    stored = out / 'spec.yaml'
+    if stored.exists() and not resume:
+        raise CampaignError([f'{out}: holds a campaign already; add --resume to finish it, or '
+                             f'choose another --out'])
+    if resume and stored.exists():
+        previous = yaml.safe_load(stored.read_text())
+        if previous != spec.document:
+            raise CampaignError([f'{spec.source}: differs from the spec of the campaign in '
+                                 f'{out} ({stored}); --resume needs the same spec'])
+        info = json.loads((out / 'campaign.json').read_text())
+        if info['config_digest'] != config_digest(config_dir):
+            raise CampaignError([f'{out}: was run with another config/ (digest '
+                                 f'{info["config_digest"]}); --resume needs the same'])
+    out.mkdir(parents=True, exist_ok=True)
+    stored.write_text(yaml.safe_dump(spec.document, sort_keys=False))
+    (out / 'campaign.json').write_text(json.dumps({
+        'name': spec.name, 'seed': spec.seed, 'spec_file': str(spec.source),
+        'config_digest': config_digest(config_dir), 'units': len(spec.work()),
+        'conditions': len(spec.conditions)}, indent=2) + '\n')
+    return done_units(out, spec)
+
+
+def done_units(out, spec):
+    """Return the units whose every row is in the folder's parts."""
+    table = read_parts(out)
+    if table is None:
+        return set()
+    expected = len(spec.conditions) * len(ARMS)
+    counts = {}
+    for unit in table.column('unit').to_pylist():
+        counts[unit] = counts.get(unit, 0) + 1
+    return {unit for unit, n in counts.items() if n == expected}
+
+
+def read_parts(out):
+    """Return every row written so far (the table, then newer batches), or None if none."""
+    files = sorted((Path(out) / PARTS).glob('part-*.parquet'))
+    if (Path(out) / RESULTS).is_file():
+        files.insert(0, Path(out) / RESULTS)
+    if not files:
+        return None
+    return pa.concat_tables([pq.read_table(f, schema=SCHEMA) for f in files])
+
+
+def consolidate(out, spec):
+    """Write DIR/results.parquet from the parts: complete units only, sorted; return rows."""
+    table = read_parts(out)
+    if table is None:
+        table = SCHEMA.empty_table()
+    done = done_units(out, spec)
+    rows = [r for r in table.to_pylist() if r['unit'] in done]
+    # Each unit's rows once (a resumed batch may repeat a unit cut short by an interruption).
+    unique = {(r['unit'], r['condition'], r['arm']): r for r in rows}
+    order = sorted(unique, key=lambda key: (key[0], key[1], ARMS.index(key[2])))
+    result = pa.Table.from_pylist([unique[key] for key in order], schema=SCHEMA)
+    temporary = Path(out) / f'.{RESULTS}.tmp'
+    pq.write_table(result, temporary)
+    temporary.replace(Path(out) / RESULTS)
+    # The table now holds every batch: the batches go (a crash before this only duplicates
+    # rows, which the next consolidation drops).
+    for part in sorted((Path(out) / PARTS).glob('part-*.parquet')):
+        part.unlink()
+    return result.num_rows
+
+
+class _Batches:
+    """Rows waiting to be written, flushed as one part file at a time."""
+
+    def __init__(self, out):
+        self.folder = Path(out) / PARTS
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.errors = Path(out) / 'errors'
+        existing = sorted(self.folder.glob('part-*.parquet'))
+        self.next_index = int(existing[-1].stem.split('-')[1]) + 1 if existing else 0
+        self.rows = []
+        self.flushed_at = time.monotonic()
+
+    def add(self, rows):
+        for row in rows:
+            trace = row.pop('traceback', None)
+            if trace:
+                self.errors.mkdir(exist_ok=True)
+                (self.errors / f'{row["encounter"]}-c{row["condition"]}-{row["arm"]}.txt'
+                 ).write_text(trace)
+        self.rows.extend(rows)
+        if len(self.rows) >= FLUSH_ROWS or time.monotonic() - self.flushed_at > FLUSH_EVERY_S:
+            self.flush()
+
+    def flush(self):
+        self.flushed_at = time.monotonic()
+        if not self.rows:
+            return
+        path = self.folder / f'part-{self.next_index:06d}.parquet'
+        temporary = path.with_suffix('.tmp')
+        pq.write_table(pa.Table.from_pylist(self.rows, schema=SCHEMA), temporary)
+        temporary.replace(path)
+        self.next_index += 1
+        self.rows = []
+
+
+class _Progress:
+    """One status line: a bar, rate, ETA and the running count of lost separations per arm."""
+
+    def __init__(self, total, already, stream=sys.stderr):
+        self.total, self.done, self.already = total, already, already
+        self.los = {arm: 0 for arm in ARMS}
+        self.errors = 0
+        self.started = time.monotonic()
+        self.shown_at = 0.0
+        self.stream = stream
+        self.tty = stream.isatty()
+
+    def add(self, rows):
+        self.done += 1
+        for row in rows:
+            self.los[row['arm']] += bool(row['los'])
+            self.errors += row['error'] is not None
+        self.show()
+
+    def line(self):
+        elapsed = time.monotonic() - self.started
+        fresh = self.done - self.already
+        rate = fresh / elapsed if elapsed > 0 else 0.0
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        eta = 'ETA --' if not math.isfinite(left) else \
+            f'ETA {int(left // 3600)}:{int(left % 3600 // 60):02d}:{int(left % 60):02d}'
+        width = 24
+        filled = int(width * self.done / max(self.total, 1))
+        return (f'[{"#" * filled}{"." * (width - filled)}] {self.done}/{self.total} encounters'
+                f' {rate:.2f}/s {eta}; lost separation: avoidance {self.los["avoidance"]}, '
+                f'baseline {self.los["baseline"]}' + (f'; errors {self.errors}'
+                                                      if self.errors else ''))
+
+    def show(self, final=False):
+        now = time.monotonic()
+        if not final and now - self.shown_at < (0.5 if self.tty else 15.0):
+            return
+        self.shown_at = now
+        end = '\n' if final or not self.tty else '\r'
+        print(self.line(), end=end, file=self.stream, flush=True)
+
+
+def _client(workers, scheduler):
+    from dask.distributed import Client, LocalCluster
+    if scheduler:
+        return Client(scheduler), None
+    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                           processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def run_campaign(spec, out, config_dir, workers=None, scheduler=None, resume=False,
+                 progress_stream=sys.stderr):
+    """Fly a campaign into folder `out`; return the number of units flown now.
+
+    Raise CampaignError before any worker starts when the folder or the workers cannot serve
+    the spec. KeyboardInterrupt is re-raised after every arrived row is written.
+    """
+    done = prepare_folder(spec, out, config_dir, resume)
+    units = [u for u in range(len(spec.work())) if u not in done]
+    progress = _Progress(len(spec.work()), len(done), progress_stream)
+    batches = _Batches(out)
+    if units:
+        client, cluster = _client(workers, scheduler)
+        try:
+            _check_workers(client, config_dir)
+            _fly_all(client, spec, units, batches, progress)
+        finally:
+            batches.flush()
+            consolidate(out, spec)
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    else:
+        consolidate(out, spec)
+    progress.show(final=True)
+    return len(units)
+
+
+def _check_workers(client, config_dir):
+    expected = config_digest(config_dir)
+    digests = client.run(_worker_digest)
+    if not digests:
+        raise CampaignError(['the Dask cluster has no workers'])
+    wrong = sorted(worker for worker, digest in digests.items() if digest != expected)
+    if wrong:
+        raise CampaignError([f'worker {w}: its config/ differs from this one (digest '
+                             f'{digests[w]}, here {expected}): run workers from the same '
+                             f'checkout' for w in wrong])
+
+
+def _fly_all(client, spec, units, batches, progress):
+    from dask.distributed import as_completed
+    shared = client.scatter(spec, broadcast=True)
+    futures = [client.submit(fly_encounter, shared, unit, pure=False) for unit in units]
+    try:
+        for future in as_completed(futures):
+            rows = future.result()
+            batches.add(rows)
+            progress.add(rows)
+            future.release()
+    except KeyboardInterrupt:
+        client.cancel(futures)
+        raise
+
+
+def load_folder_spec(out, config_dir):
+    """Return the CampaignSpec stored in a campaign folder (for report and export)."""
+    out = Path(out)
+    stored = out / 'spec.yaml'
+    if not stored.is_file():
+        raise CampaignError([f'{out}: no campaign here (no spec.yaml)'])
+    info = json.loads((out / 'campaign.json').read_text())
+    document = yaml.safe_load(stored.read_text())
+    # Scenario globs are relative to the original spec file.
+    return spec_from_dict(document, Path(info['spec_file']), config_dir)
