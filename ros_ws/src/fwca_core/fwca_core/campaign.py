@@ -424,7 +424,7 @@ def fly_encounter(spec, unit_index, config_dir=None):
     for condition in spec.conditions:
         for arm in ARMS:
             if arm == 'baseline' and baseline is not None:
-                rows.append({**baseline, **condition.as_dict()})
+                rows.append({**baseline, **condition.as_dict(), 'traceback': None})
                 continue
             started = time.monotonic()
             scenario, trace = None, None

@@ -133,6 +133,7 @@ class _Track:
     t: float
     velocity: np.ndarray
     group: int = -1  # formation or stream: members keep their spacing, start closer
+    flight: tuple = ()  # (heading deg, horizontal speed m/s, climb rate m/s) as drawn
 
     @property
     def start(self):
@@ -164,10 +165,17 @@ class _Builder:
         return max(lows), min(highs)
 
     def velocity(self, heading_deg, airspeed, climb_angle_deg=0.0):
+        """Return (velocity ENU m/s, (heading deg, horizontal speed, climb rate))."""
         heading, gamma = math.radians(heading_deg), math.radians(climb_angle_deg)
         horizontal = airspeed * math.cos(gamma)
-        return np.array([horizontal * math.sin(heading), horizontal * math.cos(heading),
-                         airspeed * math.sin(gamma)])
+        climb = airspeed * math.sin(gamma)
+        return (np.array([horizontal * math.sin(heading), horizontal * math.cos(heading), climb]),
+                (heading_deg % 360.0, horizontal, climb))
+
+    def track(self, point, t, heading_deg, airspeed, climb_angle_deg=0.0, group=-1):
+        """Return the track passing `point` at `t` with that heading, airspeed and climb."""
+        velocity, flight = self.velocity(heading_deg, airspeed, climb_angle_deg)
+        return _Track(point, t, velocity, group, flight)
 
     def miss_offset(self, radius):
         """Return a point uniform in a ball of `radius` m."""
@@ -202,13 +210,12 @@ class _Builder:
 
     def group(self, indices, heading, airspeed, centre, t, climb_angle, group, spacing):
         """Return tracks of a formation flying `heading` whose centre passes `centre` at t."""
-        velocity = self.velocity(heading, airspeed, climb_angle)
         h = math.radians(heading)
         along = np.array([math.sin(h), math.cos(h), 0.0])
         right = np.array([math.cos(h), -math.sin(h), 0.0])
         offsets = self.formation_offsets(len(indices), spacing)
-        return [_Track(centre + a * along + r * right, t, velocity, group)
-                for a, r in offsets]
+        return [self.track(centre + a * along + r * right, t, heading, airspeed, climb_angle,
+                           group) for a, r in offsets]
 
     # ---- the families ------------------------------------------------------------------------
     def convergence(self, headings=None, climbs=None, altitude=None):
@@ -222,7 +229,7 @@ class _Builder:
             gamma = self.climb() if climbs is None else climbs(i)
             t = t_c + self.uniform(-self.model.time_window, self.model.time_window)
             point = centre + self.miss_offset(self.model.miss_distance)
-            tracks.append(_Track(point, t, self.velocity(heading, self.uniform(lo, hi), gamma)))
+            tracks.append(self.track(point, t, heading, self.uniform(lo, hi), gamma))
         return tracks
 
     def ring(self):
@@ -234,8 +241,7 @@ class _Builder:
         tracks = []
         for i in range(self.count):
             bearing = first + 360.0 * i / self.count  # where the aircraft starts, from the centre
-            tracks.append(_Track(centre.copy(), t_c,
-                                 self.velocity((bearing + 180.0) % 360.0, airspeed)))
+            tracks.append(self.track(centre.copy(), t_c, (bearing + 180.0) % 360.0, airspeed))
         return tracks
 
     def formations(self):
@@ -277,7 +283,7 @@ class _Builder:
                 t = t_c + (j + (stagger if g else 0.0)) * gap
                 point = np.array([0.0, 0.0, altitude]) + self.miss_offset(
                     self.model.miss_distance)
-                tracks.append(_Track(point, t, self.velocity(h % 360.0, airspeed), g))
+                tracks.append(self.track(point, t, h % 360.0, airspeed, 0.0, g))
         return tracks
 
     def overtake(self):
@@ -324,10 +330,10 @@ class _Builder:
             for _ in range(200):
                 point = np.array([self.uniform(-spread, spread), self.uniform(-spread, spread),
                                   altitude + self.uniform(-1.0, 1.0) * high])
-                track = _Track(point, t_c + self.uniform(-self.model.time_window,
-                                                         self.model.time_window),
-                               self.velocity(self.uniform(0.0, 360.0), self.uniform(lo, hi),
-                                             self.climb()))
+                track = self.track(point, t_c + self.uniform(-self.model.time_window,
+                                                             self.model.time_window),
+                                   self.uniform(0.0, 360.0), self.uniform(lo, hi),
+                                   self.climb())
                 if all(_pair_cpa(track, other, 1e9)[0] >= low for other in tracks):
                     tracks.append(track)
                     break
@@ -404,12 +410,10 @@ def encounter_document(model, seed, k, datalink=None, surveillance_noise=None):
     aircraft = []
     for ident, track, airframe, coop in zip(_aircraft_ids(count), tracks, types, cooperative):
         east, north, up = (float(v) for v in track.start)
-        ve, vn, vu = (float(v) for v in track.velocity)
+        heading, speed, climb = (float(v) for v in track.flight)
         entry = {'id': ident, 'type': airframe, 'position': [east, north, up],
-                 'heading': math.degrees(math.atan2(ve, vn)) % 360.0,
-                 'speed': math.hypot(ve, vn), 'climb_rate': vu}
-        if entry['heading'] >= 360.0:
-            entry['heading'] = 0.0
+                 'heading': heading if heading < 360.0 else 0.0, 'speed': speed,
+                 'climb_rate': climb}
         if not coop:
             entry['cooperative'] = False
         aircraft.append(entry)

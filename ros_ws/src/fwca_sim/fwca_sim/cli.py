@@ -10,6 +10,7 @@ from datetime import datetime
 import json
 import os
 from pathlib import Path
+import signal
 import subprocess
 import sys
 import time
@@ -324,6 +325,9 @@ def command_campaign_run(options):
         return EXIT_BAD_INPUT
     out = Path(options.out)
     units = len(spec.work())
+    # A campaign stopped by SIGTERM (a scheduler, a session's end) keeps its rows as Ctrl-C does.
+    signal.signal(signal.SIGTERM, signal.getsignal(signal.SIGINT)
+                  if callable(signal.getsignal(signal.SIGINT)) else signal.default_int_handler)
     print(f'fwca: campaign {spec.name}: {units} encounters x {len(spec.conditions)} '
           f'conditions x 2 arms -> {out}', flush=True)
     try:
@@ -363,6 +367,7 @@ def command_campaign_report(options):
 def command_campaign_export(options):
     """Write one encounter of a campaign as an ordinary scenario file."""
     import yaml
+
     from fwca_core.campaign import encounter_scenario_document, find_unit
     from fwca_core.campaign_runner import load_folder_spec
     try:
@@ -382,7 +387,7 @@ def command_campaign_export(options):
               f'condition {condition.index}:\n# latency {condition.latency:g} s, jitter '
               f'{condition.jitter:g} s, loss {condition.loss:g}, surveillance noise '
               f'{condition.surveillance_noise:g} m, strategy {condition.strategy}.\n'
-              f'# `tools/fwca sim` and `tools/fwca run` fly it to the campaign\'s result.\n')
+              f"# `tools/fwca sim` and `tools/fwca run` fly it to the campaign's result.\n")
     target.write_text(header + yaml.safe_dump(document, sort_keys=False))
     print(f'fwca: wrote {target}')
     return 0
@@ -515,15 +520,15 @@ def build_parser():
     cexport = verbs.add_parser('export', help='write one encounter as a scenario file',
                                description='Write encounter K (an `encounter` value of '
                                'DIR/results.parquet) as an ordinary scenario file that run '
-                               'and sim fly to the campaign\'s result.')
+                               "and sim fly to the campaign's result.")
     cexport.add_argument('dir', metavar='DIR')
     cexport.add_argument('encounter', metavar='K')
     cexport.add_argument('--condition', type=int, default=0, metavar='C',
-                         help="the condition whose datalink the file carries (default 0)")
+                         help='the condition whose datalink the file carries (default 0)')
     cexport.add_argument('--out', metavar='FILE', help='default: K-cC.yaml here')
     cexport.set_defaults(handler=command_campaign_export)
     cworker = verbs.add_parser('worker', help='a Dask worker for an existing scheduler',
-                               description='Start `dask worker ADDRESS` from this checkout\'s '
+                               description="Start `dask worker ADDRESS` from this checkout's "
                                'environment (single-threaded processes), for campaigns run '
                                'with --scheduler ADDRESS.')
     cworker.add_argument('scheduler', metavar='ADDRESS')
