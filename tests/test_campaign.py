@@ -12,12 +12,16 @@ import pytest
 from scipy.stats.contingency import relative_risk
 
 from fwca_core.airframe import airframe_path, load_airframe
-from fwca_core.campaign import (CampaignError, encounter_scenario_document, find_unit,
-                                fly_encounter, load_spec)
+from fwca_core.campaign import (
+    CampaignError,
+    encounter_scenario_document,
+    find_unit,
+    fly_encounter,
+    load_spec,
+)
 from fwca_core.campaign_report import build_report, clopper_pearson, katz_interval, risk_ratio
 from fwca_core.campaign_runner import read_parts, RESULTS, run_campaign, TIMING_COLUMNS
-from fwca_core.encounters import (choose, encounter_document, EncounterModel, FAMILIES,
-                                  STALL_MARGIN)
+from fwca_core.encounters import choose, encounter_document, EncounterModel, FAMILIES, STALL_MARGIN
 from fwca_core.engine import Engine
 from fwca_core.paths import config_dir, project_root
 from fwca_core.scenario import load_scenario, scenario_from_dict
@@ -66,6 +70,7 @@ def _table(out):
 # ---- the encounter model ------------------------------------------------------------------------
 @pytest.mark.parametrize('family', FAMILIES)
 def test_each_family_baseline_conflicts_or_misses_inside_the_envelope(family):
+    """Each family baseline conflicts or misses inside the envelope."""
     model = _model(families={family: 1.0}, aircraft=(2, 6))
     airframe = model.envelopes['paper_uav']
     for k in range(2):
@@ -88,6 +93,7 @@ def test_each_family_baseline_conflicts_or_misses_inside_the_envelope(family):
 
 
 def test_an_encounter_is_a_pure_function_of_seed_k_and_family():
+    """An encounter is a pure function of seed k and family."""
     model = _model()
     forward = [encounter_document(model, 9, k) for k in range(12)]
     backward = [encounter_document(model, 9, k) for k in reversed(range(12))][::-1]
@@ -101,6 +107,7 @@ def test_an_encounter_is_a_pure_function_of_seed_k_and_family():
 
 
 def test_ring_is_symmetric_and_formations_need_even_counts():
+    """Ring is symmetric and formations need even counts."""
     ring = encounter_document(_model(families={'ring': 1.0}, aircraft=(6, 6)), 1, 0)
     starts = np.array([a['position'] for a in ring['aircraft']])
     centre = starts.mean(axis=0)
@@ -112,6 +119,7 @@ def test_ring_is_symmetric_and_formations_need_even_counts():
 
 
 def test_noncooperative_share_marks_aircraft():
+    """Noncooperative share marks aircraft."""
     model = _model(noncooperative_share=0.5, families={'convergence': 1.0}, aircraft=(8, 8))
     flags = [a.get('cooperative', True) for k in range(10)
              for a in encounter_document(model, 2, k)['aircraft']]
@@ -120,6 +128,7 @@ def test_noncooperative_share_marks_aircraft():
 
 # ---- the spec -----------------------------------------------------------------------------------
 def test_a_bad_spec_exits_2_with_one_line_per_problem_and_creates_nothing(tmp_path, capsys):
+    """A bad spec exits 2 with one line per problem and creates nothing."""
     spec = _write_spec(tmp_path, """name: bad
 seed: -1
 encounters: 3
@@ -140,6 +149,7 @@ scenarios: [nowhere/*.yaml]
 
 
 def test_scenario_files_fly_under_the_grid(tmp_path):
+    """Scenario files fly under the grid."""
     spec = _write_spec(tmp_path, f"""name: files
 seed: 1
 encounters: 0
@@ -157,6 +167,7 @@ conditions: {{latency: [0.0], jitter: [0.0], loss: [0.0, 0.5]}}
 
 # ---- the runner ---------------------------------------------------------------------------------
 def test_two_workers_resume_and_serial_give_the_same_table(tmp_path):
+    """Two workers resume and serial give the same table."""
     spec_path = _write_spec(tmp_path, SMALL_SPEC)
     spec = load_spec(spec_path, CONFIG)
     serial = tmp_path / 'serial'
@@ -187,6 +198,7 @@ def test_two_workers_resume_and_serial_give_the_same_table(tmp_path):
 
 
 def test_ctrl_c_leaves_a_folder_that_resume_completes(tmp_path):
+    """Ctrl c leaves a folder that resume completes."""
     spec_path = _write_spec(tmp_path, SMALL_SPEC.replace('encounters: 5', 'encounters: 8'))
     out = tmp_path / 'out'
     command = [sys.executable, '-m', 'fwca_sim.cli', 'campaign', 'run', str(spec_path),
@@ -214,6 +226,7 @@ def test_ctrl_c_leaves_a_folder_that_resume_completes(tmp_path):
 
 
 def test_a_failing_flight_becomes_an_error_row_with_its_traceback(tmp_path):
+    """A failing flight becomes an error row with its traceback."""
     spec_path = _write_spec(tmp_path, SMALL_SPEC.replace('encounters: 5', 'encounters: 2')
                             + 'time_limit: 1.0e-9\n')
     spec = load_spec(spec_path, CONFIG)
@@ -231,6 +244,7 @@ def test_a_failing_flight_becomes_an_error_row_with_its_traceback(tmp_path):
 
 
 def test_an_exported_encounter_flies_to_its_campaign_row(tmp_path):
+    """An exported encounter flies to its campaign row."""
     spec_path = _write_spec(tmp_path, SMALL_SPEC)
     spec = load_spec(spec_path, CONFIG)
     out = tmp_path / 'out'
@@ -253,6 +267,7 @@ def test_an_exported_encounter_flies_to_its_campaign_row(tmp_path):
 
 # ---- statistics ---------------------------------------------------------------------------------
 def test_statistics_against_hand_computed_values():
+    """Statistics against hand computed values."""
     # Clopper-Pearson at the edges has a closed form: (0, 1 - (a/2)^(1/n)) and ((a/2)^(1/n), 1).
     low, high = clopper_pearson(0, 10)
     assert low == 0.0 and high == pytest.approx(1.0 - 0.025 ** 0.1, rel=1e-9)
@@ -274,6 +289,7 @@ def test_statistics_against_hand_computed_values():
 
 
 def test_report_counts_pairs_nuisance_and_worst(tmp_path):
+    """Report counts pairs nuisance and worst."""
     def row(unit, arm, distance, family='convergence', activations=0, condition=0):
         return {'unit': unit, 'encounter': f'{family}-{unit:06d}', 'family': family,
                 'n_aircraft': 2, 'condition': condition, 'latency': 0.0, 'jitter': 0.0,
