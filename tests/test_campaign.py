@@ -20,7 +20,7 @@ from fwca_core.campaign import (
     load_spec,
 )
 from fwca_core.campaign_report import build_report, clopper_pearson, katz_interval, risk_ratio
-from fwca_core.campaign_runner import read_parts, RESULTS, run_campaign, TIMING_COLUMNS
+from fwca_core.campaign_runner import RESULTS, run_campaign, TIMING_COLUMNS
 from fwca_core.encounters import choose, encounter_document, EncounterModel, FAMILIES, STALL_MARGIN
 from fwca_core.engine import Engine
 from fwca_core.paths import config_dir, project_root
@@ -206,7 +206,7 @@ def test_ctrl_c_leaves_a_folder_that_resume_completes(tmp_path):
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True)
     deadline = time.monotonic() + 120.0
-    while time.monotonic() < deadline and read_parts(out) is None:
+    while time.monotonic() < deadline and not list((out / 'parts').glob('part-*.parquet')):
         time.sleep(0.2)
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=60)

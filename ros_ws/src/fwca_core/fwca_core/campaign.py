@@ -286,6 +286,15 @@ def _conditions(c, value):
         axes['strategy'])))
 
 
+def code_digest():
+    """Return a digest of fwca_core's source: every worker must fly the same code."""
+    digest = hashlib.sha256()
+    for file in sorted(Path(__file__).resolve().parent.glob('*.py')):
+        digest.update(file.name.encode())
+        digest.update(file.read_bytes())
+    return digest.hexdigest()[:16]
+
+
 def config_digest(config_dir):
     """Return a digest of config/ (algorithm and airframes): workers must fly the same files."""
     digest = hashlib.sha256()

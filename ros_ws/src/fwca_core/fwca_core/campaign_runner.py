@@ -17,24 +17,35 @@ condition, campaign.fly_encounter) to the workers, and writes rows as they arriv
 loaded: a worker process is started once, never per encounter.
 """
 
+import contextlib
 import json
 import logging
 import math
 import os
 from pathlib import Path
+import signal
 import sys
+import threading
 import time
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
-from .campaign import ARMS, CampaignError, config_digest, fly_encounter, spec_from_dict
+from .campaign import (
+    ARMS,
+    CampaignError,
+    code_digest,
+    config_digest,
+    fly_encounter,
+    spec_from_dict,
+)
 
 RESULTS = 'results.parquet'
 PARTS = 'parts'
 FLUSH_EVERY_S = 10.0  # a batch is written at least this often while rows arrive
 FLUSH_ROWS = 500
+STOP_CHECK_S = 0.5  # s between checks for Ctrl-C while waiting for rows
 
 # The table's columns and types (docs/campaigns.md documents each).
 SCHEMA = pa.schema([
@@ -54,7 +65,7 @@ TIMING_COLUMNS = ('wall_s',)
 
 def _worker_digest(config_dir=None):
     from . import paths
-    return config_digest(config_dir or paths.config_dir())
+    return config_digest(config_dir or paths.config_dir()), code_digest()
 
 
 def prepare_folder(spec, out, config_dir, resume):
@@ -73,11 +84,16 @@ def prepare_folder(spec, out, config_dir, resume):
         if info['config_digest'] != config_digest(config_dir):
             raise CampaignError([f'{out}: was run with another config/ (digest '
                                  f'{info["config_digest"]}); --resume needs the same'])
+        if info.get('code_digest', code_digest()) != code_digest():
+            raise CampaignError([f'{out}: was run with other fwca_core code (digest '
+                                 f'{info["code_digest"]}, here {code_digest()}): its rows '
+                                 f'would mix two versions; start a new campaign'])
     out.mkdir(parents=True, exist_ok=True)
     stored.write_text(yaml.safe_dump(spec.document, sort_keys=False))
     (out / 'campaign.json').write_text(json.dumps({
         'name': spec.name, 'seed': spec.seed, 'spec_file': str(spec.source),
-        'config_digest': config_digest(config_dir), 'units': len(spec.work()),
+        'config_digest': config_digest(config_dir), 'code_digest': code_digest(),
+        'units': len(spec.work()),
         'conditions': len(spec.conditions)}, indent=2) + '\n')
     return done_units(out, spec)
 
@@ -102,6 +118,27 @@ def read_parts(out):
     if not files:
         return None
     return pa.concat_tables([pq.read_table(f, schema=SCHEMA) for f in files])
+
+
+@contextlib.contextmanager
+def _stop_requests():
+    """Turn Ctrl-C and SIGTERM into a stop request (an Event) for the duration of the block.
+
+    The runner checks it between arrivals, so an interruption never lands inside a write, and
+    one request is enough however Dask's threads see the signal. Only the main thread can set
+    handlers; elsewhere the event is never set.
+    """
+    requested = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield requested
+        return
+    saved = {number: signal.signal(number, lambda *_: requested.set())
+             for number in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield requested
+    finally:
+        for number, handler in saved.items():
+            signal.signal(number, handler)
 
 
 def consolidate(out, spec):
@@ -135,7 +172,7 @@ class _Batches:
         existing = sorted(self.folder.glob('part-*.parquet'))
         self.next_index = int(existing[-1].stem.split('-')[1]) + 1 if existing else 0
         self.rows = []
-        self.flushed_at = time.monotonic()
+        self.flushed_at = -math.inf  # the first rows are written at once
 
     def add(self, rows):
         for row in rows:
@@ -207,7 +244,7 @@ def _client(workers, scheduler):
     if scheduler:
         return Client(scheduler), None
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                           processes=True, dashboard_address=None,
+                           processes=True, dashboard_address=':0',
                            silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
@@ -217,7 +254,8 @@ def run_campaign(spec, out, config_dir, workers=None, scheduler=None, resume=Fal
     """Fly a campaign into folder `out`; return the number of units flown now.
 
     Raise CampaignError before any worker starts when the folder or the workers cannot serve
-    the spec. KeyboardInterrupt is re-raised after every arrived row is written.
+    the spec. Ctrl-C or SIGTERM stops it: every arrived row is written, then KeyboardInterrupt
+    is raised.
     """
     done = prepare_folder(spec, out, config_dir, resume)
     units = [u for u in range(len(spec.work())) if u not in done]
@@ -226,14 +264,17 @@ def run_campaign(spec, out, config_dir, workers=None, scheduler=None, resume=Fal
     if units:
         client, cluster = _client(workers, scheduler)
         try:
-            _check_workers(client, config_dir)
-            _fly_all(client, spec, units, batches, progress)
+            with _stop_requests() as stop:
+                _check_workers(client, config_dir)
+                finished = _fly_all(client, spec, units, batches, progress, stop)
+                batches.flush()
+                consolidate(out, spec)
         finally:
-            batches.flush()
-            consolidate(out, spec)
             client.close()
             if cluster is not None:
                 cluster.close()
+        if not finished:
+            raise KeyboardInterrupt
     else:
         consolidate(out, spec)
     progress.show(final=True)
@@ -241,30 +282,36 @@ def run_campaign(spec, out, config_dir, workers=None, scheduler=None, resume=Fal
 
 
 def _check_workers(client, config_dir):
-    expected = config_digest(config_dir)
+    expected = (config_digest(config_dir), code_digest())
     digests = client.run(_worker_digest)
     if not digests:
         raise CampaignError(['the Dask cluster has no workers'])
-    wrong = sorted(worker for worker, digest in digests.items() if digest != expected)
+    wrong = sorted(worker for worker, digest in digests.items() if tuple(digest) != expected)
     if wrong:
-        raise CampaignError([f'worker {w}: its config/ differs from this one (digest '
-                             f'{digests[w]}, here {expected}): run workers from the same '
-                             f'checkout' for w in wrong])
+        raise CampaignError([f'worker {w}: its config/ or fwca_core code differs from this '
+                             f'one (digests {tuple(digests[w])}, here {expected}): run workers '
+                             f'from a checkout of the same commit' for w in wrong])
 
 
-def _fly_all(client, spec, units, batches, progress):
-    from dask.distributed import as_completed
+def _fly_all(client, spec, units, batches, progress, stop):
+    """Hand every unit to the workers and keep the rows; return False when asked to stop."""
+    from dask.distributed import wait
     shared = client.scatter(spec, broadcast=True)
-    futures = [client.submit(fly_encounter, shared, unit, pure=False) for unit in units]
-    try:
-        for future in as_completed(futures):
+    pending = {client.submit(fly_encounter, shared, unit, pure=False) for unit in units}
+    while pending and not stop.is_set():
+        try:
+            done, pending = wait(pending, timeout=STOP_CHECK_S, return_when='FIRST_COMPLETED')
+        except TimeoutError:  # nothing arrived in STOP_CHECK_S: look at the stop request
+            continue
+        for future in sorted(done, key=lambda f: f.key):
             rows = future.result()
             batches.add(rows)
             progress.add(rows)
             future.release()
-    except KeyboardInterrupt:
-        client.cancel(futures)
-        raise
+    if pending:
+        client.cancel(list(pending))
+        return False
+    return True
 
 
 def load_folder_spec(out, config_dir):

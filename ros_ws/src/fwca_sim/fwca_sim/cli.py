@@ -10,7 +10,6 @@ from datetime import datetime
 import json
 import os
 from pathlib import Path
-import signal
 import subprocess
 import sys
 import time
@@ -325,9 +324,6 @@ def command_campaign_run(options):
         return EXIT_BAD_INPUT
     out = Path(options.out)
     units = len(spec.work())
-    # A campaign stopped by SIGTERM (a scheduler, a session's end) keeps its rows as Ctrl-C does.
-    signal.signal(signal.SIGTERM, signal.getsignal(signal.SIGINT)
-                  if callable(signal.getsignal(signal.SIGINT)) else signal.default_int_handler)
     print(f'fwca: campaign {spec.name}: {units} encounters x {len(spec.conditions)} '
           f'conditions x 2 arms -> {out}', flush=True)
     try:
