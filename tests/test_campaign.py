@@ -7,6 +7,7 @@ import sys
 import time
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 from scipy.stats.contingency import relative_risk
@@ -20,7 +21,7 @@ from fwca_core.campaign import (
     load_spec,
 )
 from fwca_core.campaign_report import build_report, clopper_pearson, katz_interval, risk_ratio
-from fwca_core.campaign_runner import RESULTS, run_campaign, TIMING_COLUMNS
+from fwca_core.campaign_runner import RESULTS, run_campaign, SCHEMA, TIMING_COLUMNS
 from fwca_core.encounters import choose, encounter_document, EncounterModel, FAMILIES, STALL_MARGIN
 from fwca_core.engine import Engine
 from fwca_core.paths import config_dir, project_root
@@ -195,6 +196,13 @@ def test_two_workers_resume_and_serial_give_the_same_table(tmp_path):
     assert _table(resumed) == _table(serial)
     with pytest.raises(CampaignError, match='--resume'):
         run_campaign(spec, resumed, CONFIG, workers=1)
+    # A table whose first encounter no longer flies the same is not resumed.
+    rows = pq.read_table(resumed / RESULTS).to_pylist()
+    rows = [dict(r, min_distance=r['min_distance'] + 1.0) if r['unit'] == 0 else r
+            for r in rows if r['unit'] in (0, 1)]
+    pq.write_table(pa.Table.from_pylist(rows, schema=SCHEMA), resumed / RESULTS)
+    with pytest.raises(CampaignError, match='flies differently'):
+        run_campaign(spec, resumed, CONFIG, workers=1, resume=True)
 
 
 def test_ctrl_c_leaves_a_folder_that_resume_completes(tmp_path):

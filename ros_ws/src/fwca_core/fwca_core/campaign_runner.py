@@ -84,10 +84,6 @@ def prepare_folder(spec, out, config_dir, resume):
         if info['config_digest'] != config_digest(config_dir):
             raise CampaignError([f'{out}: was run with another config/ (digest '
                                  f'{info["config_digest"]}); --resume needs the same'])
-        if info.get('code_digest', code_digest()) != code_digest():
-            raise CampaignError([f'{out}: was run with other fwca_core code (digest '
-                                 f'{info["code_digest"]}, here {code_digest()}): its rows '
-                                 f'would mix two versions; start a new campaign'])
     out.mkdir(parents=True, exist_ok=True)
     stored.write_text(yaml.safe_dump(spec.document, sort_keys=False))
     (out / 'campaign.json').write_text(json.dumps({
@@ -266,6 +262,8 @@ def run_campaign(spec, out, config_dir, workers=None, scheduler=None, resume=Fal
         try:
             with _stop_requests() as stop:
                 _check_workers(client, config_dir)
+                if done:
+                    _check_same_results(client, spec, out, min(done))
                 finished = _fly_all(client, spec, units, batches, progress, stop)
                 batches.flush()
                 consolidate(out, spec)
@@ -291,6 +289,32 @@ def _check_workers(client, config_dir):
         raise CampaignError([f'worker {w}: its config/ or fwca_core code differs from this '
                              f'one (digests {tuple(digests[w])}, here {expected}): run workers '
                              f'from a checkout of the same commit' for w in wrong])
+
+
+def _check_same_results(client, spec, out, unit):
+    """Fly one stored unit again: a resumed campaign must give the rows it gave before.
+
+    This is what --resume relies on (not the code's bytes: a refactor that keeps every result
+    may resume); a change that moves any result stops it before anything is added.
+    """
+    stored = [r for r in read_parts(out).to_pylist() if r['unit'] == unit]
+    stored = {(r['condition'], r['arm']): r for r in stored}
+    again = client.submit(fly_encounter, spec, unit, pure=False).result()
+    for row in again:
+        before = stored[(row['condition'], row['arm'])]
+        changed = sorted(key for key in before if key not in TIMING_COLUMNS
+                         and not _same(before[key], row[key]))
+        if changed:
+            raise CampaignError([f'{out}: encounter {row["encounter"]} (condition '
+                                 f'{row["condition"]}, {row["arm"]}) now flies differently '
+                                 f'({", ".join(changed)}): the code or config changed since '
+                                 f'this campaign started; start a new campaign'])
+
+
+def _same(a, b):
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
 
 
 def _fly_all(client, spec, units, batches, progress, stop):
