@@ -30,12 +30,20 @@ class TruthTracks:
 
 
 def read_metadata(path):
-    """Return the run metadata dict (values JSON-decoded) of a recording, or {} if it has none."""
-    with open(path, 'rb') as stream:
-        reader = make_reader(stream)
-        for record in reader.iter_metadata():
-            if record.name == RUN_METADATA:
-                return {key: json.loads(value) for key, value in record.metadata.items()}
+    """Return the run metadata dict (values JSON-decoded) of a recording, or {} if it has none.
+
+    Raise RecordingError when the file is missing or is not a readable MCAP file.
+    """
+    if not Path(path).is_file():
+        raise RecordingError(f'{path}: no such recording')
+    try:
+        with open(path, 'rb') as stream:
+            reader = make_reader(stream)
+            for record in reader.iter_metadata():
+                if record.name == RUN_METADATA:
+                    return {key: json.loads(value) for key, value in record.metadata.items()}
+    except Exception as error:  # mcap raises several types for a damaged file
+        raise RecordingError(f'{path}: cannot read the recording: {error}') from None
     return {}
 
 

@@ -104,6 +104,8 @@ class AgentNode(Node):
         self.mode = self._declare('mode', 'lockstep', 'lockstep or realtime')
         seed = self._declare('seed', -1, "seed of every draw; -1: the scenario's")
         latency = self._declare('latency', -1.0, "datalink mean latency, s; -1: the scenario's")
+        jitter = self._declare('jitter', -1.0,
+                               "datalink delay standard deviation, s; -1: the scenario's")
         loss = self._declare('loss', -1.0, "datalink loss probability; -1: the scenario's")
         self.peers = self._declare('agent_count', 0, 'agents in the graph (lockstep start)')
         self.debug_tick_delay = self._declare(
@@ -124,7 +126,8 @@ class AgentNode(Node):
         link = self.scenario.datalink
         self.seed = link.seed if seed < 0 else seed
         channel = DatalinkChannel(ChannelConfig(
-            latency=link.latency if latency < 0 else latency, jitter=link.jitter,
+            latency=link.latency if latency < 0 else latency,
+            jitter=link.jitter if jitter < 0 else jitter,
             loss=link.loss if loss < 0 else loss, seed=self.seed,
             max_age=self.algorithm.message_max_age_s))
         dsd = self.scenario.dsd if self.scenario.dsd is not None else self.algorithm.dsd_m

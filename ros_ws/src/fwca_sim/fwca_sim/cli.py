@@ -25,11 +25,20 @@ EXIT_BAD_INPUT = 2
 
 
 def resolve_scenario(text):
-    """Return the path of a scenario given as a file path or a name in scenarios/."""
+    """Return the path of a scenario given as a file path or a name in scenarios/.
+
+    A name that is neither exits 2 with one line listing the names scenarios/ holds.
+    """
     candidate = Path(text)
     if candidate.suffix in ('.yaml', '.yml') or candidate.exists():
         return candidate.resolve()
-    return scenarios_dir() / f'{text}.yaml'
+    named = scenarios_dir() / f'{text}.yaml'
+    if not named.is_file():
+        available = ', '.join(sorted(p.stem for p in scenarios_dir().glob('*.yaml')))
+        print(f'SCENARIO: no scenario file or name {text!r}; the names in {scenarios_dir()} '
+              f'are: {available}', file=sys.stderr)
+        sys.exit(EXIT_BAD_INPUT)
+    return named
 
 
 def load_or_exit(path):
@@ -106,6 +115,7 @@ def command_run(options):
             'config_dir': str(config_dir()), 'mode': world_mode,
             'seed': -1 if options.seed is None else options.seed,
             'latency': -1.0 if options.latency is None else options.latency,
+            'jitter': -1.0 if options.jitter is None else options.jitter,
             'loss': -1.0 if options.loss is None else options.loss,
             'agent_count': len(agents), 'wait_for_recorders': 1, **_agent_params(options)},
             out, env, namespace=f'/{aircraft_id}'))
@@ -188,6 +198,8 @@ def _check_overrides(options):
     problems = []
     if options.latency is not None and not options.latency >= 0.0:
         problems.append(f'--latency: must be >= 0 s, got {options.latency}')
+    if options.jitter is not None and not options.jitter >= 0.0:
+        problems.append(f'--jitter: must be >= 0 s, got {options.jitter}')
     if options.loss is not None and not 0.0 <= options.loss <= 1.0:
         problems.append(f'--loss: must be in [0, 1], got {options.loss}')
     if options.seed is not None and options.seed < 0:
@@ -225,15 +237,17 @@ def command_sim(options):
     from fwca_core.engine import Engine
     from fwca_core.runfiles import write_decisions, write_recording
     scenario = load_or_exit(resolve_scenario(options.scenario))
+    _check_overrides(options)
     out = _output_dir(options, scenario)
     engine = Engine(scenario, config_dir(), seed=options.seed, latency=options.latency,
-                    loss=options.loss, avoidance=not options.no_ca)
+                    jitter=options.jitter, loss=options.loss, avoidance=not options.no_ca)
     print(f'fwca: simulating {scenario.name} in-process ({len(scenario.aircraft)} aircraft, '
           f'{scenario.duration} s) -> {out}', flush=True)
     result = engine.run()
     metadata = run_metadata(scenario, options)
     metadata.update(engine='in-process', seed=engine.seed,
-                    latency=engine.channel.config.latency, loss=engine.channel.config.loss)
+                    latency=engine.channel.config.latency, jitter=engine.channel.config.jitter,
+                    loss=engine.channel.config.loss)
     write_recording(result, metadata, out / 'run.mcap')
     write_decisions(result, out / 'decisions.jsonl')
     for event in result.events:
@@ -248,6 +262,9 @@ def command_report(options):
     """Recompute summary.json from a recording alone."""
     from fwca_core.recording import RecordingError
     mcap_path = Path(options.recording).resolve()
+    if not mcap_path.is_file():
+        print(f'fwca: {options.recording}: no such recording', file=sys.stderr)
+        return EXIT_BAD_INPUT
     out = Path(options.out).resolve() if options.out else mcap_path.parent
     out.mkdir(parents=True, exist_ok=True)
     try:
@@ -416,6 +433,9 @@ def _scenario_options(parser):
                         help="seed of every random draw (default: the scenario's)")
     parser.add_argument('--latency', type=float, default=None, metavar='S',
                         help="mean one-way datalink delay, s (default: the scenario's)")
+    parser.add_argument('--jitter', type=float, default=None, metavar='S',
+                        help="standard deviation of the datalink delay, s (default: the "
+                        "scenario's)")
     parser.add_argument('--loss', type=float, default=None, metavar='P',
                         help='probability that one receiver misses one message')
     parser.add_argument('--no-ca', action='store_true', help='fly with avoidance off (baseline)')

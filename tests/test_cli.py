@@ -1,0 +1,48 @@
+"""The command line's clean failures: exit 2, one line per problem, nothing created."""
+
+import pytest
+
+from fwca_sim import cli
+
+
+def _exit_code(argv):
+    try:
+        return cli.main(argv)
+    except SystemExit as stop:
+        return stop.code
+
+
+def test_report_of_a_missing_or_damaged_recording_is_one_line(tmp_path, capsys):
+    """A missing recording and a file that is not MCAP each give exit 2 and one line."""
+    assert _exit_code(['report', str(tmp_path / 'missing.mcap')]) == cli.EXIT_BAD_INPUT
+    junk = tmp_path / 'junk.mcap'
+    junk.write_text('not a recording')
+    assert _exit_code(['report', str(junk), '--out', str(tmp_path / 'o')]) == \
+        cli.EXIT_BAD_INPUT
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines == [f'fwca: {tmp_path / "missing.mcap"}: no such recording',
+                     lines[1]] and 'cannot read the recording' in lines[1]
+
+
+@pytest.mark.parametrize('option, value, message', [
+    ('--loss', '2', '--loss: must be in [0, 1], got 2.0'),
+    ('--jitter', '-0.1', '--jitter: must be >= 0 s, got -0.1'),
+    ('--latency', '-1', '--latency: must be >= 0 s, got -1.0'),
+])
+def test_sim_with_a_bad_override_creates_nothing(tmp_path, capsys, option, value, message):
+    """A bad datalink override stops sim before its output folder exists."""
+    out = tmp_path / 'out'
+    assert _exit_code(['sim', 'head_on', option, value, '--out', str(out)]) == \
+        cli.EXIT_BAD_INPUT
+    assert capsys.readouterr().err.strip() == message
+    assert not out.exists()
+
+
+def test_an_unknown_scenario_name_lists_the_available_ones(capsys):
+    """The message names every scenario in scenarios/."""
+    assert _exit_code(['sim', 'head_onn']) == cli.EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "no scenario file or name 'head_onn'" in err
+    for name in ('crossing', 'eight_aircraft', 'formation', 'four_aircraft', 'head_on',
+                 'rear_end'):
+        assert name in err
