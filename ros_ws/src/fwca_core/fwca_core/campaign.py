@@ -296,14 +296,15 @@ def code_digest():
 
 
 def config_digest(config_dir):
-    """Return a digest of config/ (algorithm and airframes): workers must fly the same files."""
-    digest = hashlib.sha256()
+    """Return a digest of what config/ says (the algorithm and every airframe, as loaded).
+
+    Workers must fly the same values; comments and layout do not count.
+    """
     config_dir = Path(config_dir)
-    files = [config_dir / 'algorithm.yaml'] + sorted((config_dir / 'airframes').glob('*.yaml'))
-    for file in files:
-        digest.update(file.relative_to(config_dir).as_posix().encode())
-        digest.update(file.read_bytes())
-    return digest.hexdigest()[:16]
+    loaded = [repr(load_algorithm_config(config_dir / 'algorithm.yaml'))]
+    loaded += [repr(load_airframe(airframe_path(config_dir, name)))
+               for name in available_airframes(config_dir)]
+    return hashlib.sha256('\n'.join(loaded).encode()).hexdigest()[:16]
 
 
 # ---- one unit of work ---------------------------------------------------------------------------

@@ -80,10 +80,6 @@ def prepare_folder(spec, out, config_dir, resume):
         if previous != spec.document:
             raise CampaignError([f'{spec.source}: differs from the spec of the campaign in '
                                  f'{out} ({stored}); --resume needs the same spec'])
-        info = json.loads((out / 'campaign.json').read_text())
-        if info['config_digest'] != config_digest(config_dir):
-            raise CampaignError([f'{out}: was run with another config/ (digest '
-                                 f'{info["config_digest"]}); --resume needs the same'])
     out.mkdir(parents=True, exist_ok=True)
     stored.write_text(yaml.safe_dump(spec.document, sort_keys=False))
     (out / 'campaign.json').write_text(json.dumps({
