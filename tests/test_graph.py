@@ -450,3 +450,31 @@ def test_ctrl_c_stops_every_process(tmp_path, graph_env):
     assert 'interrupted; every process stopped' in stderr
     time.sleep(0.5)
     assert children and not [p for p in children if _alive(p)]
+
+
+def test_an_exported_campaign_encounter_flies_through_the_graph_to_its_row(tmp_path,
+                                                                           graph_env):
+    """A campaign encounter, exported with a jittery lossy link, gives its row in the graph."""
+    from fwca_core.campaign import fly_encounter, spec_from_dict
+    spec = spec_from_dict({
+        'name': 'graph', 'seed': 4, 'encounters': 1, 'aircraft': [3, 3],
+        'families': {'convergence': 1.0},
+        'conditions': {'latency': [0.1], 'jitter': [0.02], 'loss': [0.1]}},
+        tmp_path / 'spec.yaml', config_dir())
+    row = fly_encounter(spec, 0)[0]
+    folder = tmp_path / 'campaign'
+    folder.mkdir()
+    import yaml
+    (folder / 'spec.yaml').write_text(yaml.safe_dump(spec.document))
+    (folder / 'campaign.json').write_text(json.dumps({'spec_file': str(tmp_path / 'spec.yaml'),
+                                                     'name': 'graph'}))
+    exported = tmp_path / 'encounter.yaml'
+    fwca(['campaign', 'export', str(folder), row['encounter'], '--out', str(exported)],
+         graph_env)
+    out = tmp_path / 'run'
+    fwca(['run', str(exported), '--out', str(out)], graph_env)
+    summary = json.loads((out / 'summary.json').read_text())
+    closest = min(p['min_distance'] for p in summary['pairs'])
+    assert closest == row['min_distance']
+    assert len(summary['activations']) == row['activations']
+    assert summary['datalink']['dropped_by_reason']['lost'] > 0  # the lossy link was flown

@@ -36,7 +36,9 @@ def test_summary_has_the_contract_fields_and_verdict():
                           [[0, 0, 0], [100, 0, 0], [0, 61, 0]]], dtype=float)
     summary = build_summary('demo', 60.0, ids, times, positions, duration=1.0, wall_time=0.5)
     assert list(summary) == ['scenario', 'completed', 'sim_time', 'wall_time', 'safe_distance',
-                             'aircraft', 'pairs', 'separation_kept', 'activations', 'datalink']
+                             'aircraft', 'pairs', 'separation_kept', 'activations', 'datalink',
+                             'missed_deadlines']
+    assert summary['wall_time'] == 0.5 and summary['missed_deadlines'] == 0
     assert summary['completed'] is True
     assert summary['separation_kept'] is False  # A-C starts at 59 m
     pairs = {(p['a'], p['b']): p for p in summary['pairs']}

@@ -88,7 +88,11 @@ def read_truth(path, ids=None):
 
 
 def wall_time_span(path):
-    """Return the wall-clock span of a recording (last minus first log time), s."""
+    """Return the span of a recording's log times (last minus first), s.
+
+    In a graph recording log times are wall times, so this is the flight's wall time; the
+    in-process engine's recordings carry theirs as the metadata `flight_wall_time` instead.
+    """
     with open(path, 'rb') as stream:
         statistics = make_reader(stream).get_summary().statistics
     if statistics is None or statistics.message_count == 0:
@@ -100,6 +104,7 @@ EVENTS_TOPIC = '/avoidance/events'  # std_msgs/String, one JSON event (activatio
 DATALINK_STATS_SUFFIX = '/datalink/stats'  # /<id>/datalink/stats: std_msgs/String, JSON counts
 # of one receiving agent; the last message of each counts
 DECISIONS_TOPIC = '/avoidance/decisions'  # std_msgs/String, one JSON evaluation decision
+MISSED_SUFFIX = '/deadline_missed'  # /<id>/deadline_missed: one message per missed deadline
 
 
 def read_json_topic(path, topic):
@@ -143,8 +148,9 @@ def summarise(path):
     return build_summary(
         metadata.get('scenario', path.stem), metadata.get('safe_distance', 0.0), tracks.ids,
         tracks.times, tracks.positions, duration=metadata.get('duration', tracks.times[-1]),
-        wall_time=wall_time_span(path), activations=activations,
-        datalink=stats[-1] if stats else None)
+        wall_time=metadata.get('flight_wall_time', wall_time_span(path)),
+        activations=activations, datalink=stats[-1] if stats else None,
+        missed_deadlines=count_messages(path, lambda topic: topic.endswith(MISSED_SUFFIX)))
 
 
 def count_messages(path, wanted):

@@ -58,8 +58,12 @@ def pairwise_minima(ids, times, positions):
 
 
 def build_summary(scenario_name, safe_distance, ids, times, positions, *, duration, wall_time,
-                  activations=(), datalink=None):
-    """Return the summary.json document (CONTRACT.md) of one run."""
+                  activations=(), datalink=None, missed_deadlines=0):
+    """Return the summary.json document (docs/formats.md) of one run.
+
+    wall_time: wall s the flight itself took; missed_deadlines: module deadlines missed in
+    realtime mode (0 in lockstep and in the in-process engine).
+    """
     pairs = pairwise_minima(ids, times, positions)
     sim_time = float(times[-1]) if len(times) else 0.0
     return {
@@ -73,6 +77,7 @@ def build_summary(scenario_name, safe_distance, ids, times, positions, *, durati
         'separation_kept': all(p['min_distance'] >= safe_distance for p in pairs),
         'activations': list(activations),
         'datalink': dict(datalink or {'sent': 0, 'delivered': 0, 'dropped': 0}),
+        'missed_deadlines': int(missed_deadlines),
     }
 
 

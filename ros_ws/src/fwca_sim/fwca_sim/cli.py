@@ -153,10 +153,9 @@ def command_run(options):
 
 def _report_processes(processes, summary, out, wall):
     """Print and store each process's CPU time, and what the recording says of deadlines."""
-    from fwca_core.recording import count_messages
     sim = max(summary['sim_time'], 1e-9)
     cpu = {p.name: round(p.cpu_seconds, 3) for p in processes if p.cpu_seconds is not None}
-    missed = count_messages(out / 'run.mcap', lambda t: t.endswith('/deadline_missed'))
+    missed = summary['missed_deadlines']
     info = {'wall_time_s': round(wall, 3), 'sim_time_s': summary['sim_time'],
             'recording_span_s': summary['wall_time'], 'cpu_seconds': cpu,
             'cpu_share_of_sim_time': {k: round(v / sim, 4) for k, v in cpu.items()},
@@ -245,7 +244,7 @@ def command_sim(options):
           f'{scenario.duration} s) -> {out}', flush=True)
     result = engine.run()
     metadata = run_metadata(scenario, options)
-    metadata.update(engine='in-process', seed=engine.seed,
+    metadata.update(engine='in-process', seed=engine.seed, flight_wall_time=result.wall_time,
                     latency=engine.channel.config.latency, jitter=engine.channel.config.jitter,
                     loss=engine.channel.config.loss)
     write_recording(result, metadata, out / 'run.mcap')
