@@ -132,8 +132,11 @@ def test_baseline_engine_has_no_agents():
     assert pairwise_distance(result).min() < scenario.safe_distance
 
 
-def test_sim_command_writes_byte_identical_summaries(tmp_path, graph_env):
-    """tools/fwca sim twice with the same seed: byte-identical summary.json and decisions."""
+def test_sim_command_writes_the_same_summaries(tmp_path, graph_env):
+    """tools/fwca sim twice with the same seed: the same summary.json but for its wall time.
+
+    decisions.jsonl is byte-identical, and `report` rebuilds the summary byte for byte.
+    """
     outs = []
     for k in range(2):
         out = tmp_path / f'run{k}'
@@ -141,7 +144,11 @@ def test_sim_command_writes_byte_identical_summaries(tmp_path, graph_env):
                         '--latency', '0.05', '--loss', '0.1', '--out', str(out)], check=True,
                        capture_output=True, timeout=120, env=graph_env)
         outs.append(out)
-    assert (outs[0] / 'summary.json').read_bytes() == (outs[1] / 'summary.json').read_bytes()
+    first, second = (json.loads((out / 'summary.json').read_text()) for out in outs)
+    assert first['wall_time'] > 0.0 and first['missed_deadlines'] == 0
+    first.pop('wall_time')
+    second.pop('wall_time')
+    assert first == second
     assert (outs[0] / 'decisions.jsonl').read_bytes() == \
         (outs[1] / 'decisions.jsonl').read_bytes()
     summary = json.loads((outs[0] / 'summary.json').read_text())
