@@ -231,8 +231,16 @@ class _Progress:
         print(self.line(), end=end, file=self.stream, flush=True)
 
 
+# A worker or client starved of CPU by other work on the machine must not be taken for dead:
+# Dask's default 30 s without traffic would drop it (and cancel every pending encounter).
+DASK_TIMEOUTS = {'distributed.comm.timeouts.connect': '120s',
+                 'distributed.comm.timeouts.tcp': '600s'}
+
+
 def _client(workers, scheduler):
+    import dask
     from dask.distributed import Client, LocalCluster
+    dask.config.set(DASK_TIMEOUTS)
     if scheduler:
         return Client(scheduler), None
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
@@ -255,15 +263,18 @@ def run_campaign(spec, out, config_dir, workers=None, scheduler=None, resume=Fal
     batches = _Batches(out)
     if units:
         client, cluster = _client(workers, scheduler)
+        finished = False
         try:
             with _stop_requests() as stop:
                 _check_workers(client, config_dir)
                 if done:
                     _check_same_results(client, spec, out, min(done))
                 finished = _fly_all(client, spec, units, batches, progress, stop)
-                batches.flush()
-                consolidate(out, spec)
         finally:
+            # Whatever stopped the flying (the end, a stop request, a lost scheduler), every
+            # row that arrived goes into the table.
+            batches.flush()
+            consolidate(out, spec)
             client.close()
             if cluster is not None:
                 cluster.close()

@@ -353,6 +353,12 @@ def command_campaign_run(options):
               f'`tools/fwca campaign run {options.spec} --out {out} --resume` finishes it',
               file=sys.stderr)
         return 130
+    except Exception as error:  # noqa: BLE001 - the cluster failed under the campaign
+        first = (str(error).splitlines() or [''])[0][:300]
+        print(f'\nfwca: the campaign stopped: {type(error).__name__}: {first}; every row that '
+              f'arrived is in {out}; `tools/fwca campaign run {options.spec} --out {out} '
+              f'--resume` finishes it', file=sys.stderr)
+        return 1
     report = write_report(out, spec.name)
     o = report['overall']
     print(f'fwca: {flown} encounters flown now; overall: {o["encounters"]} paired flights, '
