@@ -322,3 +322,19 @@ def test_report_counts_pairs_nuisance_and_worst(tmp_path):
     assert overall['nuisance_activations'] == 1 and overall['near_miss_encounters'] == 2
     assert [w['min_distance'] for w in report['worst'][:2]] == [30, 50]
     assert report['by_family']['near_miss']['los_baseline'] == 0
+
+
+def test_rows_that_arrived_survive_a_cluster_failure(tmp_path, monkeypatch):
+    """A failure under the campaign (a lost scheduler) still leaves every arrived row."""
+    from fwca_core import campaign_runner
+    spec = load_spec(_write_spec(tmp_path, SMALL_SPEC.replace('encounters: 5',
+                                                              'encounters: 2')), CONFIG)
+
+    def fly_one_then_fail(client, spec, units, batches, progress, stop):
+        batches.add(fly_encounter(spec, units[0], CONFIG))
+        raise RuntimeError('scheduler-connection-lost')
+    monkeypatch.setattr(campaign_runner, '_fly_all', fly_one_then_fail)
+    out = tmp_path / 'out'
+    with pytest.raises(RuntimeError, match='connection-lost'):
+        run_campaign(spec, out, CONFIG, workers=1)
+    assert {r['unit'] for r in _table(out)} == {0}
