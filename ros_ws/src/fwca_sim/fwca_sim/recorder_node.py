@@ -18,8 +18,10 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import String
 
-from fwca_core.recording import RUN_METADATA
+from fwca_core.recording import DATALINK_STATS_SUFFIX, RUN_METADATA
 from fwca_core.schemas import schema_text, type_hash
 
 from .executors import make_executor
@@ -34,6 +36,7 @@ OFFERED_QOS_YAML = (
     '  liveliness: 1\n  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n'
     '  avoid_ros_namespace_conventions: false\n')
 IGNORED_TOPICS = {'/rosout', '/parameter_events'}
+END_WAIT_S = 30.0  # s after the world's end: the longest wait for what it says was sent
 
 
 def message_class(type_name):
@@ -57,6 +60,14 @@ class RecorderNode(Node):
             'without a message (0: only on SIGINT/SIGTERM)')
         self.finished_at = None
         self.last_write = time.monotonic()
+        # What the world's 'finished' status says was sent: every agent's datalink messages,
+        # and then each agent publishes its final datalink counts once. The recorder waits for
+        # them all (at most END_WAIT_S) before the quiet rule may stop it, so a loaded machine,
+        # where the last messages take more than the quiet time, loses none.
+        self.datalink_expected = None
+        self.datalink_recorded = 0
+        self.stats_expected = set()
+        self.stats_recorded = set()
         self.stream = open(output, 'wb')
         self.writer = Writer(self.stream, compression=CompressionType.ZSTD)
         self.writer.start(profile='ros2', library='fwca recorder')
@@ -119,13 +130,45 @@ class RecorderNode(Node):
         self.writer.add_message(channel_id=channel_id, log_time=now, data=bytes(data),
                                 publish_time=now, sequence=self.sequences[channel_id])
         self.last_write = time.monotonic()
-        if channel_id == self.channels.get('/world/status') and b'finished' in bytes(data):
+        if channel_id == self.channels.get('/datalink'):
+            self.datalink_recorded += 1
+        elif channel_id in self.stats_channels:
+            self.stats_recorded.add(self.stats_channels[channel_id])
+        elif channel_id == self.channels.get('/world/status') and b'finished' in bytes(data):
             self.finished_at = self.last_write
+            self._expect(bytes(data))
+
+    def _expect(self, data):
+        """Note what the world's 'finished' status says is still to come."""
+        try:
+            text = deserialize_message(data, String).data
+            published = json.loads(text).get('datalink_published', {})
+            self.datalink_expected = int(sum(published.values()))
+            self.stats_expected = {sender for sender in published if sender}
+        except (ValueError, TypeError, AttributeError):
+            self.datalink_expected = None  # a status it cannot read: the quiet rule alone
+
+    @property
+    def stats_channels(self):
+        """Return channel id -> agent id of every /<id>/datalink/stats channel."""
+        return {cid: topic.strip('/').split('/')[0] for topic, cid in self.channels.items()
+                if topic.endswith(DATALINK_STATS_SUFFIX)}
 
     def done(self):
-        """Return whether the run is over: the world finished and everything has gone quiet."""
-        return (self.quiet_after_finish > 0.0 and self.finished_at is not None
-                and time.monotonic() - self.last_write > self.quiet_after_finish)
+        """Return whether the run is over.
+
+        The world finished, everything it says was sent has been recorded (or END_WAIT_S
+        passed), and nothing has arrived for the quiet time.
+        """
+        if self.quiet_after_finish <= 0.0 or self.finished_at is None:
+            return False
+        now = time.monotonic()
+        complete = self.datalink_expected is None or (
+            self.datalink_recorded >= self.datalink_expected
+            and self.stats_recorded >= self.stats_expected)
+        if not complete and now - self.finished_at < END_WAIT_S:
+            return False
+        return now - self.last_write > self.quiet_after_finish
 
     def close(self):
         """Finish the MCAP file (summary and index) so it is readable."""
