@@ -325,23 +325,30 @@ def _same(a, b):
 
 
 def _fly_all(client, spec, units, batches, progress, stop):
-    """Hand every unit to the workers and keep the rows; return False when asked to stop."""
-    from dask.distributed import wait
+    """Hand every unit to the workers and keep the rows; return False when asked to stop.
+
+    One as_completed iterator serves the whole campaign, polled without blocking so that a stop
+    request is seen within STOP_CHECK_S. (Waiting on the set of pending futures again and again
+    leaks client memory: each wait watches every future.)
+    """
+    from dask.distributed import as_completed
     shared = client.scatter(spec, broadcast=True)
-    pending = {client.submit(fly_encounter, shared, unit, pure=False) for unit in units}
-    while pending and not stop.is_set():
-        try:
-            done, pending = wait(pending, timeout=STOP_CHECK_S, return_when='FIRST_COMPLETED')
-        except TimeoutError:  # nothing arrived in STOP_CHECK_S: look at the stop request
+    futures = [client.submit(fly_encounter, shared, unit, pure=False) for unit in units]
+    arrivals = as_completed(futures)
+    del futures
+    while not arrivals.is_empty():
+        if stop.is_set():
+            client.cancel([f for f in arrivals.futures if not f.done()])
+            return False
+        batch = arrivals.next_batch(block=False)
+        if not batch:
+            time.sleep(STOP_CHECK_S)
             continue
-        for future in sorted(done, key=lambda f: f.key):
+        for future in sorted(batch, key=lambda f: f.key):
             rows = future.result()
             batches.add(rows)
             progress.add(rows)
             future.release()
-    if pending:
-        client.cancel(list(pending))
-        return False
     return True
 
 
