@@ -268,7 +268,7 @@ def test_an_exported_encounter_flies_to_its_campaign_row(tmp_path):
     assert _closest(result) == row['min_distance']
     assert len(result.activations) == row['activations']
     assert find_unit(spec, row['encounter']) == 1
-    assert encounter_scenario_document(spec, spec.work()[1], spec.conditions[1])['name'] == \
+    assert encounter_scenario_document(spec, spec.unit(1), spec.conditions[1])['name'] == \
         row['encounter']
     assert cli.main(['campaign', 'export', str(out), 'ring-999999']) == cli.EXIT_BAD_INPUT
 

@@ -99,10 +99,16 @@ class CampaignSpec:
     source: Path
     document: dict
 
-    def work(self):
-        """Return every unit of work in table order: generated k, then scenario files."""
-        return [('generated', k) for k in range(self.encounters)] + \
-            [('file', str(path)) for path in self.scenario_files]
+    @property
+    def unit_count(self):
+        """Return how many units of work the campaign has: encounters, then files."""
+        return self.encounters + len(self.scenario_files)
+
+    def unit(self, index):
+        """Return unit `index` in table order: ('generated', k), then ('file', path)."""
+        if index < self.encounters:
+            return ('generated', index)
+        return ('file', str(self.scenario_files[index - self.encounters]))
 
 
 class _SpecChecker(Checker):
@@ -413,9 +419,9 @@ _ALGORITHMS = {}  # config dir -> AlgorithmConfig, loaded once per worker proces
 def fly_encounter(spec, unit_index, config_dir=None):
     """Fly one unit of work: the baseline once, the avoidance arm under every condition.
 
-    `unit_index` indexes spec.work(); `config_dir` defaults to this process's project config/
-    (on a remote worker, its own checkout's). Return the rows (dicts with every results column)
-    in (condition, arm) order. A flight that raises or passes the time limit becomes a row with
+    `unit_index` is the unit's position (CampaignSpec.unit); `config_dir` defaults to this
+    process's project config/ (on a remote worker, its own checkout's). Return the rows (dicts
+    with every results column) in (condition, arm) order. A flight that raises or passes the time limit becomes a row with
     `error` set (its one-line text) and its traceback under the key `traceback`; it never stops
     the campaign.
     """
@@ -423,7 +429,7 @@ def fly_encounter(spec, unit_index, config_dir=None):
     if config_dir not in _ALGORITHMS:
         _ALGORITHMS[config_dir] = load_algorithm_config(config_dir / 'algorithm.yaml')
     algorithm = _ALGORITHMS[config_dir]
-    unit = spec.work()[unit_index]
+    unit = spec.unit(unit_index)
     if unit[0] == 'generated':
         family, _ = choose(spec.model, spec.seed, unit[1])
         name, k = encounter_id(family, unit[1]), unit[1]

@@ -85,7 +85,7 @@ def prepare_folder(spec, out, config_dir, resume):
     (out / 'campaign.json').write_text(json.dumps({
         'name': spec.name, 'seed': spec.seed, 'spec_file': str(spec.source),
         'config_digest': config_digest(config_dir), 'code_digest': code_digest(),
-        'units': len(spec.work()),
+        'units': spec.unit_count,
         'conditions': len(spec.conditions)}, indent=2) + '\n')
     return done_units(out, spec)
 
@@ -258,8 +258,8 @@ def run_campaign(spec, out, config_dir, workers=None, scheduler=None, resume=Fal
     is raised.
     """
     done = prepare_folder(spec, out, config_dir, resume)
-    units = [u for u in range(len(spec.work())) if u not in done]
-    progress = _Progress(len(spec.work()), len(done), progress_stream)
+    units = [u for u in range(spec.unit_count) if u not in done]
+    progress = _Progress(spec.unit_count, len(done), progress_stream)
     batches = _Batches(out)
     if units:
         client, cluster = _client(workers, scheduler)
@@ -344,7 +344,7 @@ def _fly_all(client, spec, units, batches, progress, stop):
         if not batch:
             time.sleep(STOP_CHECK_S)
             continue
-        for future in sorted(batch, key=lambda f: f.key):
+        for future in batch:  # the table is sorted when it is written
             rows = future.result()
             batches.add(rows)
             progress.add(rows)

@@ -339,7 +339,7 @@ def command_campaign_run(options):
         print('\n'.join(problems), file=sys.stderr)
         return EXIT_BAD_INPUT
     out = Path(options.out)
-    units = len(spec.work())
+    units = spec.unit_count
     print(f'fwca: campaign {spec.name}: {units} encounters x {len(spec.conditions)} '
           f'conditions x 2 arms -> {out}', flush=True)
     try:
@@ -399,7 +399,7 @@ def command_campaign_export(options):
               f'{options.condition}', file=sys.stderr)
         return EXIT_BAD_INPUT
     condition = spec.conditions[options.condition]
-    document = encounter_scenario_document(spec, spec.work()[unit], condition)
+    document = encounter_scenario_document(spec, spec.unit(unit), condition)
     target = Path(options.out or f'{options.encounter}-c{condition.index}.yaml')
     header = (f'# Encounter {options.encounter} of campaign {spec.name} (seed {spec.seed}), '
               f'condition {condition.index}:\n# latency {condition.latency:g} s, jitter '

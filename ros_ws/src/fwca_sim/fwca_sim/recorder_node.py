@@ -68,6 +68,7 @@ class RecorderNode(Node):
         self.datalink_recorded = 0
         self.stats_expected = set()
         self.stats_recorded = set()
+        self.stats_channels = {}  # channel id -> agent id of each /<id>/datalink/stats
         self.stream = open(output, 'wb')
         self.writer = Writer(self.stream, compression=CompressionType.ZSTD)
         self.writer.start(profile='ros2', library='fwca recorder')
@@ -101,6 +102,8 @@ class RecorderNode(Node):
                       'topic_type_hash': type_hash(type_name)})
         self.channels[topic] = channel_id
         self.sequences[channel_id] = 0
+        if topic.endswith(DATALINK_STATS_SUFFIX):
+            self.stats_channels[channel_id] = topic.strip('/').split('/')[0]
         self.create_subscription(
             message_class(type_name), topic,
             lambda data, channel_id=channel_id: self.write(channel_id, data), RECORDING_QOS,
@@ -147,12 +150,6 @@ class RecorderNode(Node):
             self.stats_expected = {sender for sender in published if sender}
         except (ValueError, TypeError, AttributeError):
             self.datalink_expected = None  # a status it cannot read: the quiet rule alone
-
-    @property
-    def stats_channels(self):
-        """Return channel id -> agent id of every /<id>/datalink/stats channel."""
-        return {cid: topic.strip('/').split('/')[0] for topic, cid in self.channels.items()
-                if topic.endswith(DATALINK_STATS_SUFFIX)}
 
     def done(self):
         """Return whether the run is over.
