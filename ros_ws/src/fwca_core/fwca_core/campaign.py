@@ -421,9 +421,9 @@ def fly_encounter(spec, unit_index, config_dir=None):
 
     `unit_index` is the unit's position (CampaignSpec.unit); `config_dir` defaults to this
     process's project config/ (on a remote worker, its own checkout's). Return the rows (dicts
-    with every results column) in (condition, arm) order. A flight that raises or passes the time limit becomes a row with
-    `error` set (its one-line text) and its traceback under the key `traceback`; it never stops
-    the campaign.
+    with every results column) in (condition, arm) order. A flight that raises or passes the
+    time limit becomes a row with `error` set (its one-line text) and its traceback under the
+    key `traceback`; it never stops the campaign.
     """
     config_dir = Path(config_dir) if config_dir is not None else paths.config_dir()
     if config_dir not in _ALGORITHMS:
