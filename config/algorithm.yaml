@@ -5,6 +5,13 @@
 # Trajectories Prediction"); "ALGORITHM.md"
 # is the project's close reading of it, which wins where the two disagree.
 
+# The collision-avoidance strategy flown (docs/algorithm.md): `paper` is the source paper's
+# algorithm as published; `--strategy NAME` on run, sim and campaign overrides this.
+strategy: paper
+# Each strategy's own parameters, by strategy name (docs/algorithm.md lists them); the values
+# below this section are the paper's and the shared world's.
+strategies: {}
+
 rates:                     # Hz, how often each of the five modules runs (each on its own clock)
   generation: 10.0         # maneuver generation, paper section 6 ("set at 10 Hz"); ALGORITHM.md
   prediction: 10.0         # trajectory prediction, paper section 4 ("set to 10 Hz")

@@ -284,10 +284,11 @@ def test_activation_exactly_when_pmr_crosses_the_threshold(lag_allowance):
         # A flies north at 80 m/s passing B at `miss` m east, 2 s from now.
         own = straight([miss, -160.0, 0.0], [0.0, 80.0, 0.0])
         # the other two options pass closer to B: the fresh evaluation keeps roll_pull_0
-        agent.trajectories = np.concatenate([own, own - [10.0, 0, 0], own - [20.0, 0, 0]])
-        agent.trajectory_maneuvers = ('roll_pull_0', 'roll_pull_-90', 'roll_pull_+90')
-        agent.prediction_time = now
-        agent.preferred = 'roll_pull_0'
+        agent.belief.own.positions = np.concatenate([own, own - [10.0, 0, 0],
+                                                     own - [20.0, 0, 0]])
+        agent.belief.own.maneuvers = ('roll_pull_0', 'roll_pull_-90', 'roll_pull_+90')
+        agent.belief.own.time = now
+        agent.choice.preferred = 'roll_pull_0'
         agent.update_tracks(now, ['B'], np.zeros((1, 3)), np.zeros((1, 3)), [False], [10.4])
         pmr = agent.predicted_minimum_ranges(own, now)['B'][0]
         command = agent.activate(now, plan=None)
@@ -313,7 +314,7 @@ def test_message_carries_cones_tag_and_sender():
     agent.candidates = ['roll_pull_-90', 'roll_pull_0', 'roll_pull_+90']
     positions = np.zeros((4, POINTS, 3))
     agent.set_predictions(1.0, positions)
-    agent.preferred = 'roll_pull_0'
+    agent.choice.preferred = 'roll_pull_0'
     message = agent.outgoing(np.zeros(3), np.zeros(3))
     assert isinstance(message, TrajectoryMessage)
     assert message.maneuvers == ('roll_pull_-90', 'roll_pull_0', 'roll_pull_+90')

@@ -45,3 +45,14 @@ float64 thrust
 uint8 mode
 # maneuver style id being flown (empty when holding course)
 string maneuver
+
+# What the aircraft's onboard computer reads of its own autopilot, filled only at the instants
+# agents have work (the ticks announced on world/tick), else 0 and empty:
+# world step index of this instant (time = tick * step)
+uint64 tick
+# the dynamics state (fwca_core.dynamics X_*: NED/FRD, SI, with the autopilot's integrator
+# states), STATE_SIZE values
+float64[] dynamics_state
+# the autopilot command row being flown and the plan's hold row (dynamics C_*), COMMAND_SIZE each
+float64[] command
+float64[] plan

@@ -27,3 +27,8 @@ float64[] positions
 float64[] current
 # while the sender flies a maneuver, its way back to its plan: points x (x, y, z), m; else empty
 float64[] recovery
+# what the sender's collision-avoidance strategy shares beyond the fields above (its intents,
+# versions): `intent_format` names it as '<strategy>/<version>' ('' when the strategy sends
+# none); `intent` is the strategy's own encoding, documented with the strategy (docs/algorithm.md)
+string intent_format
+uint8[] intent

@@ -1,7 +1,8 @@
-# The world's announcement of one simulated instant at which agents have work (/world/tick).
-# It carries what every agent needs at that instant: the true state of every aircraft (its own,
-# and the surveillance picture of the others). In lockstep mode the world waits for every
-# agent's TickDone before it advances past this instant.
+# The world's announcement of one simulated instant at which agents have work (world/tick).
+# It carries the surveillance picture every agent may know: each aircraft's position and
+# velocity, nothing of its autopilot. Each agent reads its own aircraft's onboard state from
+# <id>/state (AircraftState with `tick` and the onboard arrays filled). In lockstep mode the
+# world waits for every agent's TickDone before it advances past this instant.
 
 # stamp: the simulated time of this instant; frame_id: map
 std_msgs/Header header
@@ -21,10 +22,3 @@ float64[] velocities
 bool[] cooperative
 # wing spans, m
 float64[] wing_spans
-# each aircraft's dynamics state (fwca_core.dynamics X_*: NED/FRD, SI), STATE_SIZE per aircraft
-float64[] dynamics_states
-# each aircraft's autopilot command row and plan (hold) row (dynamics C_*), COMMAND_SIZE each
-float64[] commands
-float64[] plans
-# airspeed each aircraft's autothrottle holds, m/s
-float64[] cruise_speeds

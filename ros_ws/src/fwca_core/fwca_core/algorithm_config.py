@@ -6,13 +6,14 @@ message each, as `<file>: <field path>: <problem>`, and a ConfigError is raised.
 """
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 from pathlib import Path
 import re
 
 from . import paths
 from .errors import ConfigError
+from .parameters import parameter, parameters_from
 from .strict_yaml import Checker, describe, read_yaml
 
 # Maneuver ids are reported in summary.json and on topics; '+' and '-' name the bank direction.
@@ -37,7 +38,10 @@ _LAYOUT = {
     'surveillance': ('neighbourhood_radius', 'noise'),
     'datalink': ('range', 'max_age'),
     'activation': ('lag_allowance', 'min_dwell', 'switch_gain'),
+    'strategy': None,
+    'strategies': None,
 }
+_OPTIONAL = ('strategy', 'strategies')  # default: the paper, with no strategy settings
 _MANEUVER_KEYS = ('id', 'bank_increment_deg', 'load_factor')
 
 
@@ -66,28 +70,51 @@ class AlgorithmConfig:
     integration_step_s: s, the world's fixed step; truth_rate_hz: Hz, the truth publish rate.
     """
 
-    generation_rate_hz: float
-    prediction_rate_hz: float
-    threat_rate_hz: float
-    evaluation_rate_hz: float
-    activation_rate_hz: float
-    prediction_horizon_s: float
-    prediction_points: int
-    ud_a: float
-    ud_b: float
-    dsd_m: float
-    max_participants: int
+    generation_rate_hz: float = field(metadata=parameter(
+        'maneuver generation rate, Hz (paper: 10)', low=0.001))
+    prediction_rate_hz: float = field(metadata=parameter(
+        'trajectory prediction rate, Hz (paper: 10)', low=0.001))
+    threat_rate_hz: float = field(metadata=parameter(
+        'threat management rate, Hz (paper: 10)', low=0.001))
+    evaluation_rate_hz: float = field(metadata=parameter(
+        'maneuver evaluation rate, Hz (paper: 4)', low=0.001))
+    activation_rate_hz: float = field(metadata=parameter(
+        'maneuver activation rate, Hz (paper: 10)', low=0.001))
+    prediction_horizon_s: float = field(metadata=parameter(
+        'planned-trajectory length, s (paper: 5)', low=0.001))
+    prediction_points: int = field(metadata=parameter(
+        'points per planned trajectory (paper: 50)', low=2, high=10000))
+    ud_a: float = field(metadata=parameter(
+        'cone radius UD = a dt^2 + b dt: a, m/s^2 (paper: 0.425)', low=0.0))
+    ud_b: float = field(metadata=parameter(
+        'cone radius UD = a dt^2 + b dt: b, m/s (paper: 1.19)', low=0.0))
+    dsd_m: float = field(metadata=parameter(
+        'default desired separation distance of MASD, m (a scenario dsd overrides)', low=0.0))
+    max_participants: int = field(metadata=parameter(
+        'threats kept as participants (paper: 3)', low=1, high=MAX_PARTICIPANTS_LIMIT))
     maneuvers: tuple[ManeuverStyle, ...]
-    integration_step_s: float
-    truth_rate_hz: float
-    neighbourhood_radius_m: float
-    surveillance_noise_m: float
-    datalink_range_m: float
-    message_max_age_s: float
-    lag_allowance_m: float
-    min_dwell_s: float
-    switch_gain_m: float
+    integration_step_s: float = field(metadata=parameter(
+        'world step, s: the tick of the shared timeline', low=1e-6))
+    truth_rate_hz: float = field(metadata=parameter(
+        'truth publish rate of the world, Hz', low=MIN_TRUTH_RATE_HZ))
+    neighbourhood_radius_m: float = field(metadata=parameter(
+        'only aircraft this close are scored as threats, m', low=0.0))
+    surveillance_noise_m: float = field(metadata=parameter(
+        'standard deviation of surveillance position noise, m', low=0.0))
+    datalink_range_m: float = field(metadata=parameter(
+        'senders further away are not heard, m', low=0.0))
+    message_max_age_s: float = field(metadata=parameter(
+        'older datalink messages are dropped; silence this long: non-coop, s', low=0.0))
+    lag_allowance_m: float = field(metadata=parameter(
+        'added to MASD before PMR is compared with it, m', low=0.0))
+    min_dwell_s: float = field(metadata=parameter(
+        'a maneuver is flown at least this long before a switch, s', low=0.0))
+    switch_gain_m: float = field(metadata=parameter(
+        'a switch must improve the PMR by at least this much, m', low=0.0))
     source: Path
+    # the strategy flown (strategies.REGISTRY name), and each strategy's own parameters
+    strategy: str = 'paper'
+    strategy_parameters: dict = field(default_factory=dict)
 
     @property
     def prediction_step_s(self):
@@ -151,7 +178,8 @@ class _ConfigChecker(Checker):
         return self.at_least(self.number(doc[key], field), field, 0.0, strict=True)
 
     def config(self, document, source):
-        doc = self.mapping(document, 'top level', tuple(_LAYOUT), ())
+        doc = self.mapping(document, 'top level', tuple(k for k in _LAYOUT if k not in _OPTIONAL),
+                           _OPTIONAL)
         if doc is None:
             return None
         sections = {}
@@ -171,9 +199,9 @@ class _ConfigChecker(Checker):
             fastest = 1.0 / step
             clocked = [(f'rates.{key}', rate) for key, rate in rates.items()]
             clocked.append(('world.truth_rate', truth_rate))
-            for field, rate in clocked:
+            for field_path, rate in clocked:
                 if rate is not None and rate > fastest * (1.0 + 1e-9):
-                    self.report(field, f'{rate:g} Hz is faster than the world step allows '
+                    self.report(field_path, f'{rate:g} Hz is faster than the world step allows '
                                        f'(1 / world.integration_step = {fastest:g} Hz)')
 
         horizon = self.positive('prediction', 'horizon')
@@ -210,6 +238,7 @@ class _ConfigChecker(Checker):
                 activation[key] = self.at_least(
                     self.number(self.section('activation')[key], field), field, 0.0,
                     strict=False)
+        strategy, strategy_parameters = self.strategies(doc)
         if self.problems:
             return None
         return AlgorithmConfig(
@@ -221,7 +250,37 @@ class _ConfigChecker(Checker):
             truth_rate_hz=truth_rate, neighbourhood_radius_m=radius, surveillance_noise_m=noise,
             datalink_range_m=link_range, message_max_age_s=max_age,
             lag_allowance_m=activation['lag_allowance'], min_dwell_s=activation['min_dwell'],
-            switch_gain_m=activation['switch_gain'], source=source)
+            switch_gain_m=activation['switch_gain'], source=source, strategy=strategy,
+            strategy_parameters=strategy_parameters)
+
+    def strategies(self, doc):
+        """Return (the strategy flown, {name: its Parameters}) from `strategy`/`strategies`."""
+        from .strategies import DEFAULT_STRATEGY, REGISTRY  # strategies import this module
+        strategy = DEFAULT_STRATEGY
+        if 'strategy' in doc:
+            strategy = self.string(doc['strategy'], 'strategy')
+            if strategy is not None and strategy not in REGISTRY:
+                self.report('strategy', f'unknown strategy {strategy!r}; known: '
+                                        f'{", ".join(REGISTRY)}')
+        settings = doc.get('strategies') or {}
+        if not isinstance(settings, dict):
+            self.report('strategies', f'must be a mapping of strategy name to parameters, '
+                                      f'got {describe(settings)}')
+            settings = {}
+        parameters = {}
+        for name, cls in REGISTRY.items():
+            try:
+                parameters[name] = parameters_from(cls.Parameters(), settings.get(name),
+                                                   f'strategies.{name}')
+            except ConfigError as error:
+                for problem in error.problems:
+                    field_path, _, text = problem.partition(': ')
+                    self.report(field_path, text)
+        for name in settings:
+            if name not in REGISTRY:
+                self.report(f'strategies.{name}', f'unknown strategy; known: '
+                                                  f'{", ".join(REGISTRY)}')
+        return strategy, parameters
 
     def maneuvers(self, value):
         if not isinstance(value, (list, tuple)):

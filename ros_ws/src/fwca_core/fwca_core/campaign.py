@@ -35,11 +35,12 @@ from .encounters import (
 )
 from .errors import ConfigError
 from .scenario import load_scenario, scenario_from_dict, ScenarioError
+from .strategies import strategy_names
 from .strict_yaml import Checker, describe, read_yaml, SEQUENCES
 from .summary import pairwise_minima
 
-# The strategies a campaign can name; the first is the configured default.
-STRATEGIES = ('paper',)
+# The strategies a campaign can name (the registry's); the default is config/algorithm.yaml's.
+STRATEGIES = strategy_names()
 ARMS = ('avoidance', 'baseline')
 SCENARIO_FAMILY = 'scenario'  # the `family` of an encounter that comes from a scenario file
 DEFAULT_TIME_LIMIT_S = 600.0  # wall s per flight: catches hangs, never mere slowness
@@ -51,9 +52,10 @@ _TOP_OPTIONAL = ('aircraft', 'families', 'scenarios', 'conditions', 'safe_distan
 _CONDITION_KEYS = ('latency', 'jitter', 'loss', 'surveillance_noise', 'strategy')
 _MODEL_KEYS = ('altitude', 'conflict_time', 'time_window', 'miss_distance', 'after',
                'climb_angle')
-# The grid's defaults: the default link of docs/campaigns.md, perfect surveillance.
+# The grid's defaults: the default link of docs/campaigns.md, perfect surveillance, and the
+# configured default strategy (config/algorithm.yaml `strategy`, filled in by the loader).
 DEFAULT_CONDITIONS = {'latency': (0.05,), 'jitter': (0.01,), 'loss': (0.05,),
-                      'surveillance_noise': (0.0,), 'strategy': (STRATEGIES[0],)}
+                      'surveillance_noise': (0.0,), 'strategy': ()}
 
 
 class CampaignError(ConfigError):
@@ -166,13 +168,21 @@ class _SpecChecker(Checker):
         return out
 
 
-def load_spec(path, config_dir):
-    """Load and check a campaign spec; raise CampaignError naming file, field and problem."""
+def load_spec(path, config_dir, strategies=None):
+    """Load and check a campaign spec; raise CampaignError naming file, field and problem.
+
+    :param strategies: strategy names that replace the spec's `conditions.strategy` axis
+        (`campaign run --strategy`), or None
+    """
     path = Path(path)
     try:
         document, problems = read_yaml(path)
     except ConfigError as error:
         raise CampaignError(error.problems) from None
+    if strategies and isinstance(document, dict):
+        conditions = document.get('conditions')
+        document['conditions'] = {**(conditions if isinstance(conditions, dict) else {}),
+                                  'strategy': list(strategies)}
     spec = spec_from_dict(document, path, config_dir, problems)
     return spec
 
@@ -220,7 +230,7 @@ def spec_from_dict(document, path, config_dir, problems=()):
     limit = c.at_least(c.number(doc.get('time_limit', DEFAULT_TIME_LIMIT_S), 'time_limit'),
                        'time_limit', 0.0, strict=True)
     files = _scenario_files(c, doc.get('scenarios', []), path, config_dir)
-    conditions = _conditions(c, doc.get('conditions', {}))
+    conditions = _conditions(c, doc.get('conditions', {}), config_dir)
     if count == 0 and files == ():
         c.report('scenarios', 'with encounters: 0 the spec must name scenario files')
     if c.problems or any(v is None for v in model_values.values()):
@@ -266,11 +276,12 @@ def _scenario_files(c, value, path, config_dir):
     return tuple(found)
 
 
-def _conditions(c, value):
+def _conditions(c, value, config_dir):
     doc = c.mapping(value, 'conditions', (), _CONDITION_KEYS)
     if doc is None:
         return None
     axes = dict(DEFAULT_CONDITIONS)
+    axes['strategy'] = (load_algorithm_config(Path(config_dir) / 'algorithm.yaml').strategy,)
     for key in ('latency', 'jitter', 'surveillance_noise'):
         if key in doc:
             axes[key] = c.number_list(doc[key], f'conditions.{key}')
@@ -295,8 +306,9 @@ def _conditions(c, value):
 def code_digest():
     """Return a digest of fwca_core's source: every worker must fly the same code."""
     digest = hashlib.sha256()
-    for file in sorted(Path(__file__).resolve().parent.glob('*.py')):
-        digest.update(file.name.encode())
+    package = Path(__file__).resolve().parent
+    for file in sorted(package.rglob('*.py')):
+        digest.update(file.relative_to(package).as_posix().encode())
         digest.update(file.read_bytes())
     return digest.hexdigest()[:16]
 
@@ -358,9 +370,10 @@ class FlightTimeoutError(RuntimeError):
     """A flight passed the campaign's time limit (a hang, not slowness)."""
 
 
-def _fly(scenario, config_dir, algorithm, avoidance, time_limit):
+def _fly(scenario, config_dir, algorithm, avoidance, time_limit, strategy):
     from .engine import Engine  # numba kernels load once per worker, at the first flight
-    engine = Engine(scenario, config_dir, algorithm=algorithm, avoidance=avoidance)
+    engine = Engine(scenario, config_dir, algorithm=algorithm, avoidance=avoidance,
+                    strategy=strategy)
     started = time.monotonic()
 
     def watchdog(now):
@@ -447,7 +460,7 @@ def fly_encounter(spec, unit_index, config_dir=None):
             try:
                 scenario = encounter_scenario(spec, unit, condition, config_dir)
                 engine, result = _fly(scenario, config_dir, algorithm, arm == 'avoidance',
-                                      spec.time_limit)
+                                      spec.time_limit, condition.strategy)
                 outcome, error = judge(engine, result, scenario, algorithm), None
             except Exception as failure:  # noqa: BLE001 - every failure becomes a row
                 outcome = dict(_EMPTY_OUTCOME)

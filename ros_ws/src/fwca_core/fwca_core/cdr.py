@@ -61,10 +61,12 @@ def encode_string(text):
 
 
 def encode_aircraft_state(stamp_s, aircraft_id, position, velocity, orientation_xyzw,
-                          angular_velocity, scalars, mode, maneuver):
+                          angular_velocity, scalars, mode, maneuver, tick=0, onboard=None):
     """Return the CDR bytes of a fwca_msgs/msg/AircraftState.
 
     :param scalars: the 13 float64 fields from airspeed to thrust, in the message's order
+    :param onboard: (dynamics state, command row, plan row) at an instant agents have work
+        (with its `tick`), or None: empty arrays
     """
     buffer = _Buffer()
     buffer.pack('<iI', *split_stamp(stamp_s))
@@ -74,4 +76,9 @@ def encode_aircraft_state(stamp_s, aircraft_id, position, velocity, orientation_
     buffer.pack('<13d', *scalars)
     buffer.pack('<B', mode)
     buffer.string(maneuver)
+    buffer.pack('<Q', tick)
+    for values in onboard if onboard is not None else ((), (), ()):
+        buffer.pack('<I', len(values))
+        if len(values):
+            buffer.pack(f'<{len(values)}d', *values)
     return ENCAPSULATION + bytes(buffer.data)

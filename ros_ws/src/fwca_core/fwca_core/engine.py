@@ -23,14 +23,13 @@ import time as wallclock
 import numpy as np
 
 from . import dynamics as dyn
-from .agent import Agent
 from .airframe import P_WING_SPAN
 from .algorithm_config import load_algorithm_config, with_scenario_surveillance
 from .datalink import ChannelConfig, DatalinkChannel
-from .modules import run_modules, Snapshot
 from .receiver import ReceiverBank, total_counts
-from .schedule import Schedule, surveillance_positions
-from .threats import ThreatManager
+from .schedule import Schedule
+from .strategies import AircraftSetup, make_strategy
+from .tick import OwnState, Picture, run_tick
 from .world import World
 
 
@@ -65,10 +64,11 @@ class Engine:
     :param config_dir: folder with airframes/ and algorithm.yaml
     :param seed, latency, jitter, loss: override the scenario's datalink values when not None
     :param avoidance: False flies the baseline (no agents)
+    :param strategy: the strategy's name (default: the algorithm config's)
     """
 
     def __init__(self, scenario, config_dir, algorithm=None, seed=None, latency=None,
-                 loss=None, avoidance=True, jitter=None):
+                 loss=None, avoidance=True, jitter=None, strategy=None):
         self.scenario = scenario
         self.algorithm = with_scenario_surveillance(
             algorithm or load_algorithm_config(Path(config_dir) / 'algorithm.yaml'), scenario)
@@ -87,6 +87,7 @@ class Engine:
             max_age=self.algorithm.message_max_age_s)
         self.channel = DatalinkChannel(channel_config)
         self.schedule = Schedule(self.algorithm)
+        self.strategy = make_strategy(self.algorithm, strategy)
         members = [a for a, c in zip(self.ids, self.cooperative) if c] if avoidance else []
         # Every agent's reception in one set of arrays (the node's Receiver, per copy); each
         # agent reads its messages from there.
@@ -94,46 +95,40 @@ class Engine:
         self.agents = {}
         for aircraft_id in members:
             i = self.world.index[aircraft_id]
-            self.agents[aircraft_id] = Agent(
-                aircraft_id, self.world.params[i], self.algorithm, self.dsd,
-                self.world.cruise_speed[i], self.spans[i], self.algorithm.message_max_age_s,
+            self.agents[aircraft_id] = self.strategy.make_agent(
+                AircraftSetup(aircraft_id, self.world.params[i], self.world.cruise_speed[i],
+                              self.spans[i], self.dsd),
                 mailbox=self.receivers.mailbox(aircraft_id))
         self.agent_list = list(self.agents.values())
         self.agent_index = [self.world.index[a] for a in self.agents]
         # world index -> position among the agents (-1: no agent)
         self.agent_slot = np.full(len(self.ids), -1)
         self.agent_slot[self.agent_index] = np.arange(len(self.agent_index))
-        self.threat_manager = ThreatManager(self.algorithm.max_participants,
-                                            self.algorithm.neighbourhood_radius_m)
         self.total_ticks = round(scenario.duration / step)
+        self._truth = None  # the true state of the tick being run
 
-    def snapshot(self, tick, truth):
-        """Return the Snapshot of the world at a tick (what the agents may know)."""
-        seen = surveillance_positions(truth.position, self.ids, self.seed, tick,
-                                      self.algorithm.surveillance_noise_m)
-        return Snapshot(tick, self.schedule.time(tick), self.ids, seen, truth.velocity,
-                        self.cooperative, self.spans, self.world.states, self.world.commands,
-                        self.world.plans, truth.position, truth.velocity)
-
-    # ---- one tick ---------------------------------------------------------------------------
-    def _run_modules(self, tick, truth):
-        if not self.agents:
-            return
+    # ---- the Transport of tick.run_tick ----------------------------------------------------
+    def deliver(self, tick):
+        """Hand the datalink copies due at `tick` to the agents' mailboxes."""
         self.receivers.deliver(tick)
-        due = self.schedule.due(tick)
-        if not due:
-            return
-        snapshot = self.snapshot(tick, truth)
-        commands, outgoing = run_modules(
-            self.agent_list, self.agent_index, due, snapshot, self.threat_manager,
-            self.algorithm, self.world.plan)
-        for aircraft_id, command in commands:
-            self.world.apply_command(aircraft_id, command)
-        if outgoing:
-            self._broadcast(outgoing, truth)
 
-    def _broadcast(self, outgoing, truth):
+    def observe(self, tick):
+        """Return the Picture of the world at a tick, and each agent's OwnState."""
+        truth = self._truth
+        picture = Picture(tick, self.schedule.time(tick), self.ids, truth.position,
+                          truth.velocity, self.cooperative, self.spans)
+        world = self.world
+        own = [OwnState(i, world.states[i], world.commands[i], world.plans[i],
+                        truth.position[i], truth.velocity[i]) for i in self.agent_index]
+        return picture, own
+
+    def command(self, aircraft_id, command):
+        """Make the world fly a command."""
+        self.world.apply_command(aircraft_id, command)
+
+    def send(self, outgoing):
         """Hand each message to every other agent in range; one channel call for all copies."""
+        truth = self._truth
         positions = truth.position[self.agent_index]
         senders = np.array([self.world.index[agent.id] for agent, _ in outgoing])
         # (messages, receivers) distances at once
@@ -172,7 +167,10 @@ class Engine:
                                     * np.array([1.0, -1.0, -1.0]))
             if tick == self.total_ticks:
                 break
-            self._run_modules(tick, truth)
+            if self.agents:
+                self._truth = truth
+                run_tick(tick, self.schedule.due(tick), self.strategy, self.agent_list, self,
+                         self.seed, self.algorithm.surveillance_noise_m)
             self.world.advance(1)
             if progress is not None and tick % round(1.0 / self.world.step_size) == 0:
                 progress(now)

@@ -18,6 +18,9 @@ import math
 import numba
 import numpy as np
 
+from . import agreement
+from .prediction import PRESENT_MOTION
+
 
 @dataclass
 class MemberOptions:
@@ -212,3 +215,103 @@ def _combinations(choices):
 def combination_count(option_counts):
     """Return the number of combinations of members with these option counts (3^N for 3 each)."""
     return int(np.prod(option_counts)) if len(option_counts) else 0
+
+
+# ---- module 4 for one aircraft: its members, the choice, the decision log -------------------
+@dataclass
+class Choice:
+    """What the last evaluation chose.
+
+    solution: every member's maneuver; preferred: the own one (the tag sent); agreement: whether
+    the participants' tags agreed; heard: whose sent trajectories were used.
+    """
+
+    solution: dict = field(default_factory=dict)
+    preferred: str = ''
+    agreement: bool = True
+    heard: set = field(default_factory=set)
+
+
+def members_of(belief, own_id, wing_span, horizon, points, now):
+    """Return the MemberOptions of an evaluation: the aircraft itself, then its participants.
+
+    A cooperative participant heard recently offers the trajectories it sent (fixed to the one it
+    flies, if any); any other is flown straight on from its track (one option).
+    """
+    own = belief.own
+    members = [MemberOptions(own_id, list(own.maneuvers), own.positions, own.time, wing_span)]
+    for threat in belief.threats:
+        message = belief.heard_from(threat.id, now)
+        if message is not None:
+            fixed = (message.maneuvers.index(message.active)
+                     if message.active in message.maneuvers else None)
+            members.append(MemberOptions(threat.id, list(message.maneuvers), message.positions,
+                                         message.stamp, message.wing_span, fixed))
+        else:
+            members.append(MemberOptions(
+                threat.id, [PRESENT_MOTION], belief.extrapolated(threat.id, horizon, points),
+                own.time, belief.tracks[threat.id].wing_span, 0))
+    return members
+
+
+def choose(belief, own_id, wing_span, algorithm, now, trigger='schedule'):
+    """Score every combination, choose, cross-check the tags (module 4); return (Choice, log).
+
+    :param trigger: 'schedule' (the 4 Hz clock) or 'activation' (the check before a maneuver,
+        which takes every participant's tag as fixed and picks the best reply to them)
+    :returns: the Choice, and the decision log entry (None when there was nothing to evaluate)
+    """
+    if not belief.threats or belief.own.positions is None:
+        return Choice(), None
+    horizon, points = algorithm.prediction_horizon_s, algorithm.prediction_points
+    step = horizon / points
+    members = members_of(belief, own_id, wing_span, horizon, points, now)
+    heard = {m.id for m in members[1:] if m.maneuvers != [PRESENT_MOTION]}
+    if trigger == 'activation':
+        agreement.fix_to_tags(members[1:], belief, now)
+    result = evaluate(members, algorithm.ud_a, algorithm.ud_b, step, points)
+    solution = _named(members, result.best)
+    disputed = agreement.disagreeing(members, solution, belief, now)
+    resolution = 'agreed' if not disputed else 'leader'
+    if disputed and not agreement.leads(own_id, disputed):
+        agreement.fix_to_tags(disputed, belief, now)
+        result = evaluate(members, algorithm.ud_a, algorithm.ud_b, step, points)
+        solution = _named(members, result.best)
+        resolution = 'follow'
+    choice = Choice(solution, solution[own_id], not disputed, heard)
+    decision = {
+        't': round(now, 3), 'id': own_id, 'module': 'evaluation', 'trigger': trigger,
+        'participants': [t.id for t in belief.threats],
+        'options': {m.id: list(m.maneuvers) for m in members},
+        # members whose option is fixed: flying it already, or (for a follower) its tag
+        'committed': {m.id: m.maneuvers[m.fixed] for m in members if m.fixed is not None
+                      and m.maneuvers != [PRESENT_MOTION]},
+        'scores': _scores(result, members),
+        'solution': solution, 'tag': choice.preferred, 'agreement': choice.agreement,
+        'resolution': resolution}
+    return choice, decision
+
+
+def _named(members, choice):
+    by_id = {m.id: m for m in members}
+    return {member_id: by_id[member_id].maneuvers[int(option)]
+            for member_id, option in choice.items()}
+
+
+def _scores(result, members):
+    """Return every combination's score, best first, as columns (compact and cheap to build).
+
+    members: the ids, canonical order; combinations: one row of maneuver ids per combination;
+    touching: some pair's PAD <= 0; overlap_m: total overlap of touching cones, m; cost: sum of
+    1/PAD over the positive pairs, 1/m.
+    """
+    by_id = {m.id: m for m in members}
+    rows = result.combinations[result.order]
+    # Column by column through object arrays: a Python loop per row costs several times more.
+    columns = [np.array(by_id[member_id].maneuvers, dtype=object)[rows[:, k]].tolist()
+               for k, member_id in enumerate(result.members)]
+    return {'members': list(result.members),
+            'combinations': [list(row) for row in zip(*columns)],
+            'touching': result.overlap[result.order].tolist(),
+            'overlap_m': np.round(result.depth[result.order], 3).tolist(),
+            'cost': np.round(result.cost[result.order], 6).tolist()}

@@ -78,3 +78,38 @@ def present_motion(position, velocity, horizon, points):
     dt = np.arange(1, points + 1) * (horizon / points)
     return (np.asarray(position, dtype=float)[None, :]
             + dt[:, None] * np.asarray(velocity, dtype=float)[None, :])[None]
+
+
+# ---- module 2 for one aircraft: what to predict, and keeping what was predicted ---------------
+def requests_for(candidates, active, styles, state, params, command_now, plan_row, cruise_speed):
+    """Return the PredictionRequests of one aircraft now, from its dynamics state.
+
+    The candidates (the active maneuver is predicted as it is being flown), then what the
+    aircraft flies if nothing changes (when not active: its plan), or while active the recovery
+    to the plan (`plan_row`), which decides when the conflict is over.
+
+    :param styles: {maneuver id: algorithm_config.ManeuverStyle}
+    """
+    requests = [maneuver_request(state, params, command_now,
+                                 None if style_id == active else styles[style_id], cruise_speed)
+                for style_id in candidates]
+    if active:
+        requests.append(recovery_request(state, params, plan_row))
+    else:
+        requests.append(maneuver_request(state, params, command_now, None, cruise_speed))
+    return requests
+
+
+def keep_predictions(own, time, candidates, active, positions):
+    """Store predicted trajectories (R, K, 3) of `requests_for` in a belief.OwnTrajectories."""
+    count = len(candidates)
+    own.time = time
+    own.positions = positions[:count]
+    own.maneuvers = tuple(candidates)
+    extra = positions[count:count + 1]
+    if active:
+        own.recovery = extra
+        own.current = own.of(active)
+    else:
+        own.recovery = None
+        own.current = extra

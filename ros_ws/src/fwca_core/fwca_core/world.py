@@ -11,6 +11,7 @@ import numpy as np
 from . import dynamics as dyn
 from .airframe import airframe_path, load_airframe, P_WING_SPAN, PARAMETER_COUNT
 from .flight import command_row, hold_command_of, trim, truth_enu
+from .strategies.base import AircraftSetup
 
 DEFAULT_STEP = 0.01  # s: integration step of the world
 
@@ -120,3 +121,17 @@ class World:
         position, velocity, orientation, rates = truth_enu(self.states)
         outputs = dyn.outputs(self.states, self.commands, self.params)
         return Truth(self.time, position, velocity, orientation, rates, outputs)
+
+
+def aircraft_setup(scenario, config_dir, aircraft_id, dsd):
+    """Return the strategies.AircraftSetup of one aircraft, as World would set it up.
+
+    What an agent needs of its own aircraft at start-up (airframe, cruise speed, span), without
+    building the whole world. Raise KeyError for an id the scenario does not have.
+    """
+    spec = {s.id: s for s in scenario.aircraft}[aircraft_id]
+    params = np.array(load_airframe(airframe_path(config_dir, spec.type)).vector, dtype=float)
+    _, command = trim(params, spec.position_enu, math.radians(spec.heading_deg), spec.speed,
+                      spec.climb_rate, math.radians(spec.bank_deg))
+    return AircraftSetup(aircraft_id, params, float(command[dyn.C_SPEED]),
+                         float(params[P_WING_SPAN]), dsd)

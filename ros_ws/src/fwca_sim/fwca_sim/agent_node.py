@@ -1,12 +1,14 @@
 """The `agent` node: one aircraft's collision-avoidance agent, in its own process and namespace.
 
-It runs the core's five modules (fwca_core.modules.run_modules on one fwca_core.agent.Agent) at
-each instant the world announces on /world/tick, on simulated time. It hears the other agents
-only through the shared /datalink topic, passing every message through the core's channel model
+At each instant the world announces on `world/tick` it runs one fwca_core.tick.run_tick, the
+same tick function as the in-process engine, with this node as its Transport: the agent's own
+state comes from its aircraft's `state` topic (the AircraftState carrying the onboard arrays),
+the others' from the Tick's surveillance picture. It hears the other agents only through the
+shared `datalink` topic, passing every message through the core's channel model
 (fwca_core.receiver.Receiver: the same seeded draws as the in-process engine), and commands its
-aircraft on /<id>/command. In lockstep mode it answers every tick on /lockstep/done once its
-work is published; in realtime mode it reports each module that finished past its deadline on
-/<id>/deadline_missed.
+aircraft on `command`. In lockstep mode it answers every tick on `lockstep/done` once its work
+is published; in realtime mode it reports each module that finished past its deadline on
+`deadline_missed`. Topic names and QoS: fwca_sim.topics.
 
 Datalink QoS: RELIABLE with KEEP_ALL history, publisher and subscribers alike. Loss and delay
 are the channel model's job, drawn per (seed, sender, receiver, sequence); the transport itself
@@ -19,110 +21,97 @@ import math
 import sys
 import time
 
-from fwca_msgs.msg import AircraftCommand, DatalinkMessage, MissedDeadline, Tick, TickDone
-from rcl_interfaces.msg import ParameterDescriptor
+from fwca_msgs.msg import (
+    AircraftCommand,
+    AircraftState,
+    DatalinkMessage,
+    MissedDeadline,
+    Tick,
+    TickDone,
+)
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from fwca_core import dynamics as dyn
-from fwca_core.agent import Agent
-from fwca_core.airframe import ConfigError
 from fwca_core.algorithm_config import (
     load_algorithm_config,
     ManeuverStyle,
     with_scenario_surveillance,
 )
 from fwca_core.datalink import ChannelConfig, DatalinkChannel
-from fwca_core.flight import hold_command_of
-from fwca_core.modules import run_modules
+from fwca_core.errors import ConfigError
+from fwca_core.parameters import parameter_specs
 from fwca_core.paths import config_dir as default_config_dir
 from fwca_core.receiver import Receiver
-from fwca_core.recording import DATALINK_STATS_SUFFIX, DECISIONS_TOPIC, EVENTS_TOPIC
 from fwca_core.scenario import load_scenario
-from fwca_core.schedule import Schedule, surveillance_positions
-from fwca_core.threats import ThreatManager
+from fwca_core.schedule import Schedule
+from fwca_core.strategies import make_strategy, strategy_class, strategy_names
+from fwca_core.tick import run_tick
 from fwca_core.warmup import warm_up
-from fwca_core.world import World
+from fwca_core.world import aircraft_setup
 
+from . import topics
 from .convert import (
     command_message,
     datalink_message,
     MalformedMessageError,
+    own_state_of,
     peek_datalink,
-    snapshot_of,
+    picture_of,
+    stamp_of,
     trajectory_message,
 )
 from .executors import FINAL_DRAIN_S, node_main, spin_for
 from .markers import agent_markers
-from .world_node import stamp_of
 
 MARKERS_EVERY = 5  # cones for viewers with every fifth prediction (2 Hz)
-# Viewer markers must never hold up a module: a reliable KEEP_ALL writer blocks (up to 100 ms)
-# when its reader lags; KEEP_LAST with a deep queue drops the oldest unacknowledged array instead.
-VIEWER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
-LOSSLESS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
-SCALAR_PARAMETERS = {  # AlgorithmConfig field: description
-    'generation_rate_hz': 'maneuver generation rate, Hz (paper: 10)',
-    'prediction_rate_hz': 'trajectory prediction rate, Hz (paper: 10)',
-    'threat_rate_hz': 'threat management rate, Hz (paper: 10)',
-    'evaluation_rate_hz': 'maneuver evaluation rate, Hz (paper: 4)',
-    'activation_rate_hz': 'maneuver activation rate, Hz (paper: 10)',
-    'prediction_horizon_s': 'planned-trajectory length, s (paper: 5)',
-    'prediction_points': 'points per planned trajectory (paper: 50)',
-    'ud_a': 'cone radius UD = a dt^2 + b dt: a, m/s^2 (paper: 0.425)',
-    'ud_b': 'cone radius UD = a dt^2 + b dt: b, m/s (paper: 1.19)',
-    'dsd_m': 'default desired separation distance of MASD, m (a scenario dsd overrides)',
-    'max_participants': 'threats kept as participants (paper: 3)',
-    'integration_step_s': 'world step, s: the tick of the shared timeline',
-    'truth_rate_hz': 'truth publish rate of the world, Hz',
-    'neighbourhood_radius_m': 'only aircraft this close are scored as threats, m',
-    'surveillance_noise_m': 'standard deviation of surveillance position noise, m',
-    'datalink_range_m': 'senders further away are not heard, m',
-    'message_max_age_s': 'older datalink messages are dropped; silence this long: non-coop, s',
-    'lag_allowance_m': 'added to MASD before PMR is compared with it, m',
-    'min_dwell_s': 'a maneuver is flown at least this long before a switch, s',
-    'switch_gain_m': 'a switch must improve the PMR by at least this much, m',
-}
+_ROS_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+              float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
 
 
 class AgentNode(Node):
-    """ROS wrapper of one fwca_core Agent."""
+    """ROS wrapper of one agent of the configured strategy (fwca_core.strategies)."""
 
-    def __init__(self):
-        super().__init__('agent')
+    def __init__(self, **node_options):
+        super().__init__('agent', **node_options)
         self.aircraft_id = self._declare('id', '', 'aircraft id this agent flies')
         scenario_file = self._declare('scenario_file', '', 'scenario YAML file')
         config = self._declare('config_dir', str(default_config_dir()),
                                'folder holding airframes/ and algorithm.yaml')
         self.mode = self._declare('mode', 'lockstep', 'lockstep or realtime')
-        seed = self._declare('seed', -1, "seed of every draw; -1: the scenario's")
-        latency = self._declare('latency', -1.0, "datalink mean latency, s; -1: the scenario's")
+        seed = self._declare('seed', -1, "seed of every draw; -1: the scenario's", low=-1)
+        latency = self._declare('latency', -1.0, "datalink mean latency, s; -1: the scenario's",
+                                low=-1.0)
         jitter = self._declare('jitter', -1.0,
-                               "datalink delay standard deviation, s; -1: the scenario's")
-        loss = self._declare('loss', -1.0, "datalink loss probability; -1: the scenario's")
-        self.peers = self._declare('agent_count', 0, 'agents in the graph (lockstep start)')
+                               "datalink delay standard deviation, s; -1: the scenario's",
+                               low=-1.0)
+        loss = self._declare('loss', -1.0, "datalink loss probability; -1: the scenario's",
+                             low=-1.0, high=1.0)
+        self.peers = self._declare('agent_count', 0, 'agents in the graph (lockstep start)',
+                                   low=0)
         self.debug_tick_delay = self._declare(
             'debug_tick_delay', 0.0, 'test hook: extra wall s spent on every tick (to provoke '
-            'missed deadlines)')
+            'missed deadlines)', low=0.0)
         self.expected_recorders = self._declare(
-            'wait_for_recorders', 0, 'start only when this many recorders hear every topic')
+            'wait_for_recorders', 0, 'start only when this many recorders hear every topic',
+            low=0)
         self.scenario = load_scenario(scenario_file, config)
+        loaded = load_algorithm_config(f'{config}/algorithm.yaml')
+        strategy = self._declare('strategy', loaded.strategy, 'collision-avoidance strategy: '
+                                 + ', '.join(strategy_names()))
+        strategy_class(strategy, 'parameter strategy')  # a clear error for an unknown name
         # The scenario's surveillance section is the default; a ROS parameter overrides it.
-        self.algorithm = self._algorithm_parameters(with_scenario_surveillance(
-            load_algorithm_config(f'{config}/algorithm.yaml'), self.scenario))
+        self.algorithm = self._algorithm_parameters(dataclasses.replace(
+            with_scenario_surveillance(loaded, self.scenario), strategy=strategy))
         ids = list(self.scenario.aircraft_ids)
         if self.aircraft_id not in ids:
             raise ConfigError([f'{scenario_file}: no aircraft {self.aircraft_id!r} (parameter '
                                f'id); the scenario has {", ".join(ids)}'])
-        world = World(self.scenario, config, self.algorithm.integration_step_s)
-        self.index = world.index[self.aircraft_id]
+        self.index = ids.index(self.aircraft_id)
         link = self.scenario.datalink
         self.seed = link.seed if seed < 0 else seed
         channel = DatalinkChannel(ChannelConfig(
@@ -131,18 +120,18 @@ class AgentNode(Node):
             loss=link.loss if loss < 0 else loss, seed=self.seed,
             max_age=self.algorithm.message_max_age_s))
         dsd = self.scenario.dsd if self.scenario.dsd is not None else self.algorithm.dsd_m
-        self.agent = Agent(self.aircraft_id, world.params[self.index], self.algorithm, dsd,
-                           world.cruise_speed[self.index], world.wing_spans[self.index],
-                           self.algorithm.message_max_age_s)
-        warm_up(world.params[self.index])
+        self.strategy = make_strategy(self.algorithm)
+        setup = aircraft_setup(self.scenario, config, self.aircraft_id, dsd)
+        self.agent = self.strategy.make_agent(setup)
+        warm_up(setup.params)
         self.schedule = Schedule(self.algorithm)
         cooperative = [s.id for s in self.scenario.aircraft if s.cooperative]
         self.receiver = Receiver(self.aircraft_id, channel, cooperative, self.schedule,
                                  self.algorithm.datalink_range_m)
-        self.threat_manager = ThreatManager(self.algorithm.max_participants,
-                                            self.algorithm.neighbourhood_radius_m)
         self.maneuver_ids = set(self.algorithm.maneuver_ids)
         self.own_positions = {}  # tick -> own true position, for the range of messages heard
+        self.own_states = {}  # tick -> AircraftState with the onboard arrays, not yet used
+        self.states_dropped = 0  # own states that were not what the world sends
         self.unheard = []  # messages stamped at a tick this agent has not reached yet
         self.pending = []  # ticks received, not yet processed
         self.datalink_received = 0
@@ -157,42 +146,69 @@ class AgentNode(Node):
         self.dropped_so_far = {}
         self.clock_offset = None  # realtime: wall time minus simulated time, s
         self.deliveries = []
-        self.command_pub = self.create_publisher(AircraftCommand, f'/{self.aircraft_id}/command',
-                                                 LOSSLESS)
-        self.datalink_pub = self.create_publisher(DatalinkMessage, '/datalink', LOSSLESS)
-        self.done_pub = self.create_publisher(TickDone, '/lockstep/done', LOSSLESS)
-        self.events_pub = self.create_publisher(String, EVENTS_TOPIC, LOSSLESS)
-        self.decisions_pub = self.create_publisher(String, DECISIONS_TOPIC, LOSSLESS)
-        self.stats_pub = self.create_publisher(
-            String, f'/{self.aircraft_id}{DATALINK_STATS_SUFFIX}', LOSSLESS)
-        self.receipts_pub = self.create_publisher(
-            String, f'/{self.aircraft_id}/datalink/deliveries', LOSSLESS)
-        self.markers_pub = self.create_publisher(MarkerArray, f'/{self.aircraft_id}/markers',
-                                                 VIEWER_QOS)
-        self.deadline_pub = self.create_publisher(
-            MissedDeadline, f'/{self.aircraft_id}/deadline_missed', LOSSLESS)
-        self.create_subscription(Tick, '/world/tick', self.pending.append, LOSSLESS)
-        self.create_subscription(DatalinkMessage, '/datalink', self._on_datalink, LOSSLESS,
-                                 raw=True)
-        self.create_subscription(String, '/world/status', self._on_status, LOSSLESS)
+        self.command_pub = self._own_publisher(AircraftCommand, topics.COMMAND)
+        self.datalink_pub = self._shared_publisher(DatalinkMessage, topics.DATALINK)
+        self.done_pub = self._shared_publisher(TickDone, topics.DONE)
+        self.events_pub = self._shared_publisher(String, topics.EVENTS)
+        self.decisions_pub = self._shared_publisher(String, topics.DECISIONS)
+        self.stats_pub = self._own_publisher(String, topics.DATALINK_STATS)
+        self.receipts_pub = self._own_publisher(String, topics.DELIVERIES)
+        self.markers_pub = self._own_publisher(MarkerArray, topics.MARKERS)
+        self.deadline_pub = self._own_publisher(MissedDeadline, topics.DEADLINE_MISSED)
+        self.create_subscription(Tick, topics.shared(self, topics.TICK), self.pending.append,
+                                 topics.TICK.qos)
+        self.create_subscription(AircraftState, topics.own(topics.STATE), self._on_state,
+                                 topics.STATE.qos)
+        self.create_subscription(DatalinkMessage, topics.shared(self, topics.DATALINK),
+                                 self._on_datalink, topics.DATALINK.qos, raw=True)
+        self.create_subscription(String, topics.shared(self, topics.WORLD_STATUS),
+                                 self._on_status, topics.WORLD_STATUS.qos)
         self.events_published = 0
         self.decisions_published = 0
         self.tick_cpu = 0.0  # s of CPU spent working on ticks
         self.slowest = (0.0, 0, '')  # (wall s, tick, where the time went) of the slowest tick
         self.last_marks = []
         self.ticks_processed = 0
+        self._marks = []
+        self._stamp = None
 
-    def _declare(self, name, default, description):
-        return self.declare_parameter(
-            name, default, ParameterDescriptor(description=description)).value
+    def _own_publisher(self, message_type, topic):
+        return self.create_publisher(message_type, topics.own(topic), topic.qos)
+
+    def _shared_publisher(self, message_type, topic):
+        return self.create_publisher(message_type, topics.shared(self, topic), topic.qos)
+
+    def _declare(self, name, default, description, low=None, high=None):
+        """Declare a typed, read-only parameter (read once at start-up) and return its value."""
+        descriptor = ParameterDescriptor(description=description, read_only=True)
+        kind = type(default)
+        if isinstance(default, list):
+            descriptor.type = {str: ParameterType.PARAMETER_STRING_ARRAY,
+                               float: ParameterType.PARAMETER_DOUBLE_ARRAY}[type(default[0])]
+        else:
+            descriptor.type = _ROS_TYPES[kind]
+        if kind is float and (low is not None or high is not None):
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=-math.inf if low is None else float(low),
+                to_value=math.inf if high is None else float(high))]
+        elif kind is int and (low is not None or high is not None):
+            descriptor.integer_range = [IntegerRange(
+                from_value=-2 ** 63 if low is None else int(low),
+                to_value=2 ** 63 - 1 if high is None else int(high), step=1)]
+        return self.declare_parameter(name, default, descriptor).value
+
+    def _declare_fields(self, instance, prefix=''):
+        """Declare every parameter field of a dataclass (parameters.parameter metadata)."""
+        return {spec.name[len(prefix):]: self._declare(spec.name, spec.default,
+                                                       spec.description, spec.low, spec.high)
+                for spec in parameter_specs(instance, prefix)}
 
     def _algorithm_parameters(self, loaded):
-        """Declare every algorithm parameter (defaults from config/algorithm.yaml) and read it."""
-        values = {}
-        for name, description in SCALAR_PARAMETERS.items():
-            default = getattr(loaded, name)
-            values[name] = self._declare(
-                name, int(default) if isinstance(default, int) else float(default), description)
+        """Declare every algorithm parameter and the strategy's own, and read them back.
+
+        Defaults come from config/algorithm.yaml; one loop over the dataclasses' fields.
+        """
+        values = self._declare_fields(loaded)
         styles = loaded.maneuvers
         ids = self._declare('maneuvers.ids', [s.id for s in styles], 'maneuver pool ids')
         banks = self._declare('maneuvers.bank_increment_rad',
@@ -205,7 +221,17 @@ class AgentNode(Node):
         values['maneuvers'] = tuple(
             ManeuverStyle(i, b, None if math.isnan(n) else n) for i, b, n in zip(ids, banks,
                                                                                   loads))
+        name = loaded.strategy
+        own = loaded.strategy_parameters.get(name, strategy_class(name).Parameters())
+        values['strategy_parameters'] = {
+            **loaded.strategy_parameters,
+            name: dataclasses.replace(own, **self._declare_fields(own, f'{name}.'))}
         return dataclasses.replace(loaded, **values)
+
+    def _on_state(self, msg):
+        """Keep the own aircraft's onboard state of each instant agents have work."""
+        if len(msg.dynamics_state) or len(msg.command) or len(msg.plan):
+            self.own_states[int(msg.tick)] = msg
 
     # ---- datalink in -------------------------------------------------------------------------
     def _on_datalink(self, raw):
@@ -288,10 +314,15 @@ class AgentNode(Node):
 
     # ---- one tick ----------------------------------------------------------------------------
     def ready(self):
-        """Return the next tick to work on, once everything sent before it has arrived."""
+        """Return the next tick to work on, once its inputs are here.
+
+        Its own aircraft's state for that instant, and (lockstep) everything sent before it.
+        """
         if not self.pending:
             return None
         tick = self.pending[0]
+        if int(tick.tick) not in self.own_states:
+            return None
         if self.mode == 'lockstep':
             for sender, count in zip(tick.agents, tick.datalink_published):
                 if sender != self.aircraft_id and self.contiguous.get(sender, 0) < count:
@@ -319,49 +350,69 @@ class AgentNode(Node):
         now = self.schedule.time(tick)
         if self.clock_offset is None or started - now < self.clock_offset:
             self.clock_offset = started - now
-        snapshot = snapshot_of(msg, now, dyn.STATE_SIZE, dyn.COMMAND_SIZE)
-        self.own_positions[tick] = snapshot.true_positions[self.index].copy()
+        self._tick_msg = msg
+        try:
+            self._own = own_state_of(self.own_states.pop(tick), self.index, dyn.STATE_SIZE,
+                                     dyn.COMMAND_SIZE)
+        except MalformedMessageError:
+            self._own = None
+            self.states_dropped += 1
+        for old in [t for t in self.own_states if t < tick]:
+            del self.own_states[old]
+        if self._own is not None:
+            self.own_positions[tick] = self._own.position
         for old in [t for t in self.own_positions if t < tick - 500]:
             del self.own_positions[old]  # 5 s back is older than any message kept
-        marks = [('start', time.monotonic())]
-        self._hear_due(now)
-        delivered = self.receiver.deliver(tick)
-        for message in delivered:
-            self.agent.receive(message)
-        self._publish_deliveries(now, delivered)
-        marks.append(('datalink in', time.monotonic()))
-        snapshot.positions = surveillance_positions(snapshot.positions, snapshot.ids, self.seed,
-                                                    tick, self.algorithm.surveillance_noise_m)
-        due = self.schedule.due(tick)
-        commands, outgoing = run_modules(
-            [self.agent], [self.index], due, snapshot, self.threat_manager, self.algorithm,
-            lambda _: hold_command_of(snapshot.plans[self.index]))
-        marks.append(('modules', time.monotonic()))
-        stamp = stamp_of(now)
-        for aircraft_id, command in commands:
-            self.command_pub.publish(command_message(aircraft_id, command, stamp))
-            self.commands_sent += 1
-        marks.append(('commands', time.monotonic()))
-        for _, message in outgoing:
-            self.datalink_pub.publish(datalink_message(message, stamp))
-            self.datalink_sent += 1
-            marks.append(('datalink out', time.monotonic()))
-            if self.datalink_sent % MARKERS_EVERY == 1 or MARKERS_EVERY == 1:
-                markers = agent_markers(self.agent, snapshot.true_positions[self.index],
-                                        self.scenario.safe_distance, stamp)
-                if markers is not None:
-                    self.markers_pub.publish(markers)
-                marks.append(('markers', time.monotonic()))
-        marks.append(('publish', time.monotonic()))
+        self._stamp = stamp_of(now)
+        self._marks = [('start', time.monotonic())]
+        due = self.schedule.due(tick) if self._own is not None else []
+        run_tick(tick, due, self.strategy, [self.agent], self, self.seed,
+                 self.algorithm.surveillance_noise_m)
+        self._marks.append(('publish', time.monotonic()))
         self._publish_log()
-        marks.append(('logs', time.monotonic()))
-        self.last_marks = marks
+        self._marks.append(('logs', time.monotonic()))
+        self.last_marks = self._marks
         if self.mode == 'lockstep':
             self.done_pub.publish(TickDone(id=self.aircraft_id, tick=tick,
                                            commands_sent=self.commands_sent,
                                            datalink_sent=self.datalink_sent))
         else:
-            self._check_deadlines(tick, now, due, stamp)
+            self._check_deadlines(tick, now, due, self._stamp)
+
+    # ---- the Transport of fwca_core.tick.run_tick ------------------------------------------
+    def deliver(self, tick):
+        """Pass what has arrived through the channel model; hand the copies due to the agent."""
+        now = self.schedule.time(tick)
+        if tick in self.own_positions:
+            self._hear_due(now)
+        delivered = self.receiver.deliver(tick)
+        for message in delivered:
+            self.agent.receive(message)
+        self._publish_deliveries(now, delivered)
+        self._marks.append(('datalink in', time.monotonic()))
+
+    def observe(self, tick):
+        """Return the Tick's surveillance Picture and this aircraft's own state."""
+        return picture_of(self._tick_msg, self.schedule.time(tick)), [self._own]
+
+    def command(self, aircraft_id, command):
+        """Publish a command for the own aircraft."""
+        self.command_pub.publish(command_message(aircraft_id, command, self._stamp))
+        self.commands_sent += 1
+        self._marks.append(('commands', time.monotonic()))
+
+    def send(self, outgoing):
+        """Publish the agent's datalink message (and, every few, its cones for viewers)."""
+        for _, message in outgoing:
+            self.datalink_pub.publish(datalink_message(message, self._stamp))
+            self.datalink_sent += 1
+            self._marks.append(('datalink out', time.monotonic()))
+            if self.datalink_sent % MARKERS_EVERY == 1 or MARKERS_EVERY == 1:
+                markers = agent_markers(self.agent, self._own.position,
+                                        self.scenario.safe_distance, self._stamp)
+                if markers is not None:
+                    self.markers_pub.publish(markers)
+                self._marks.append(('markers', time.monotonic()))
 
     def _publish_deliveries(self, now, delivered):
         """Publish what this receiver took and dropped since the last tick (JSON)."""
@@ -407,7 +458,7 @@ class AgentNode(Node):
         recorder = self.expected_recorders
         logs = (self.events_pub, self.decisions_pub, self.stats_pub, self.receipts_pub,
                 self.deadline_pub, self.markers_pub)
-        return (self.count_publishers('/datalink') >= self.peers
+        return (self.count_publishers(topics.shared(self, topics.DATALINK)) >= self.peers
                 and self.datalink_pub.get_subscription_count() >= self.peers + recorder
                 and self.command_pub.get_subscription_count() >= 1 + recorder
                 and self.done_pub.get_subscription_count() >= (1 if self.mode == 'lockstep'

@@ -53,20 +53,8 @@ def load_or_exit(path):
 
 
 def _graph_topics(scenario, agents):
-    string = 'std_msgs/msg/String'
-    topics = ['/clock:rosgraph_msgs/msg/Clock', f'/world/status:{string}',
-              '/world/tick:fwca_msgs/msg/Tick', '/lockstep/done:fwca_msgs/msg/TickDone',
-              '/datalink:fwca_msgs/msg/DatalinkMessage', f'/avoidance/events:{string}',
-              f'/avoidance/decisions:{string}']
-    for spec in scenario.aircraft:
-        topics += [f'/{spec.id}/truth:nav_msgs/msg/Odometry',
-                   f'/{spec.id}/state:fwca_msgs/msg/AircraftState',
-                   f'/{spec.id}/command:fwca_msgs/msg/AircraftCommand']
-    for aircraft_id in agents:
-        topics += [f'/{aircraft_id}/datalink/stats:{string}',
-                   f'/{aircraft_id}/datalink/deliveries:{string}',
-                   f'/{aircraft_id}/deadline_missed:fwca_msgs/msg/MissedDeadline']
-    return topics
+    from .topics import recorded
+    return recorded(scenario.aircraft_ids, agents)
 
 
 def run_metadata(scenario, options):
@@ -80,7 +68,14 @@ def run_metadata(scenario, options):
         'avoidance': not options.no_ca,
         'mode': getattr(options, 'mode', 'in-process'),
         'seed': options.seed,
+        'strategy': None if options.no_ca else _strategy_flown(options),
     }
+
+
+def _strategy_flown(options):
+    """Return the strategy a run flies: --strategy, else config/algorithm.yaml's."""
+    from fwca_core.algorithm_config import load_algorithm_config
+    return options.strategy or load_algorithm_config(config_dir() / 'algorithm.yaml').strategy
 
 
 def command_run(options):
@@ -117,7 +112,9 @@ def command_run(options):
             'latency': -1.0 if options.latency is None else options.latency,
             'jitter': -1.0 if options.jitter is None else options.jitter,
             'loss': -1.0 if options.loss is None else options.loss,
-            'agent_count': len(agents), 'wait_for_recorders': 1, **_agent_params(options)},
+            'agent_count': len(agents), 'wait_for_recorders': 1,
+            **({'strategy': options.strategy} if options.strategy else {}),
+            **_agent_params(options)},
             out, env, namespace=f'/{aircraft_id}'))
     world = launcher.Process('world', 'world', {
         'scenario_file': str(scenario.source), 'config_dir': str(config_dir()),
@@ -193,6 +190,15 @@ def _summarise_partial(mcap_path, out):
         print(f'fwca: no usable recording: {error}', file=sys.stderr)
 
 
+def _strategy_problems(text):
+    """Return the problems of a --strategy value (None: the configured default)."""
+    from fwca_core.strategies import strategy_names
+    if text is None:
+        return []
+    return [f'--strategy: unknown strategy {name!r}; known: {", ".join(strategy_names())}'
+            for name in text.split(',') if name not in strategy_names()]
+
+
 def _check_overrides(options):
     problems = []
     if options.latency is not None and not options.latency >= 0.0:
@@ -203,6 +209,7 @@ def _check_overrides(options):
         problems.append(f'--loss: must be in [0, 1], got {options.loss}')
     if options.seed is not None and options.seed < 0:
         problems.append(f'--seed: must be >= 0, got {options.seed}')
+    problems += _strategy_problems(options.strategy)
     if problems:
         print('\n'.join(problems), file=sys.stderr)
         sys.exit(EXIT_BAD_INPUT)
@@ -239,7 +246,8 @@ def command_sim(options):
     _check_overrides(options)
     out = _output_dir(options, scenario)
     engine = Engine(scenario, config_dir(), seed=options.seed, latency=options.latency,
-                    jitter=options.jitter, loss=options.loss, avoidance=not options.no_ca)
+                    jitter=options.jitter, loss=options.loss, avoidance=not options.no_ca,
+                    strategy=options.strategy)
     print(f'fwca: simulating {scenario.name} in-process ({len(scenario.aircraft)} aircraft, '
           f'{scenario.duration} s) -> {out}', flush=True)
     result = engine.run()
@@ -331,8 +339,10 @@ def command_campaign_run(options):
     if options.workers is not None and options.scheduler:
         problems.append('--workers: the workers of an existing cluster (--scheduler) are its '
                         'own; give one of the two')
+    problems += _strategy_problems(options.strategy)
     try:
-        spec = load_spec(options.spec, config_dir())
+        spec = load_spec(options.spec, config_dir(),
+                         options.strategy.split(',') if options.strategy else None)
     except ConfigError as error:
         problems += error.problems
     if problems:
@@ -444,6 +454,16 @@ def _scenario_options(parser):
     parser.add_argument('--loss', type=float, default=None, metavar='P',
                         help='probability that one receiver misses one message')
     parser.add_argument('--no-ca', action='store_true', help='fly with avoidance off (baseline)')
+    _strategy_option(parser)
+
+
+def _strategy_option(parser, many=False):
+    from fwca_core.strategies import strategy_names
+    names = ', '.join(strategy_names())
+    parser.add_argument(
+        '--strategy', default=None, metavar='NAME[,NAME...]' if many else 'NAME',
+        help=f"collision-avoidance strategy ({names}; default: config/algorithm.yaml's)"
+        + ("; several, comma-separated, replace the spec's strategy axis" if many else ''))
 
 
 def build_parser():
@@ -530,6 +550,7 @@ def build_parser():
                       'core)')
     crun.add_argument('--scheduler', default=None, metavar='ADDRESS',
                       help='run on an existing Dask cluster (e.g. tcp://host:8786)')
+    _strategy_option(crun, many=True)
     crun.add_argument('--resume', action='store_true',
                       help='finish an interrupted campaign in DIR (same spec)')
     crun.set_defaults(handler=command_campaign_run)

@@ -6,14 +6,21 @@ Nodes only convert; every decision stays in fwca_core.
 import math
 import struct
 
+from builtin_interfaces.msg import Time
 from fwca_msgs.msg import AircraftCommand, DatalinkMessage, Tick
 import numpy as np
 
-from fwca_core.agent import TrajectoryMessage
+from fwca_core.belief import TrajectoryMessage
 from fwca_core.flight import AutopilotCommand
-from fwca_core.modules import Snapshot
+from fwca_core.tick import OwnState, Picture
 
 MAX_DATALINK_BYTES = 64 * 1024  # a real message of 3 x 50 points is about 5 KB
+
+
+def stamp_of(seconds):
+    """Return a builtin_interfaces/Time for a simulated time in seconds."""
+    nanoseconds = round(seconds * 1e9)
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
 class MalformedMessageError(ValueError):
@@ -75,6 +82,8 @@ def datalink_message(message, stamp):
     msg.current = np.ascontiguousarray(message.current, dtype=np.float64).ravel().tolist()
     msg.recovery = [] if message.recovery is None else np.ascontiguousarray(
         message.recovery, dtype=np.float64).ravel().tolist()
+    msg.intent_format = message.intent_format
+    msg.intent = bytes(message.intent)
     return msg
 
 
@@ -138,14 +147,15 @@ def trajectory_message(msg, maneuver_ids, points):
         msg.sender, int(msg.sequence), stamp, tuple(msg.maneuvers),
         positions.reshape(count, points, 3), msg.tag, msg.active, float(msg.wing_span),
         np.array(vectors[0:3]), np.array(vectors[3:6]), current.reshape(points, 3),
-        recovery.reshape(points, 3) if recovery.size else None)
+        recovery.reshape(points, 3) if recovery.size else None, msg.intent_format,
+        bytes(msg.intent))
 
 
 # ---- the tick -------------------------------------------------------------------------------
 def tick_message(tick, stamp, datalink_published, world, truth):
-    """Return the Tick announcing one instant: every aircraft's true state (world.World).
+    """Return the Tick announcing one instant: the surveillance picture of every aircraft.
 
-    :param datalink_published: {agent id: messages it has published on /datalink}
+    :param datalink_published: {agent id: messages it has published on the datalink}
     """
     msg = Tick()
     msg.header.stamp = stamp
@@ -158,22 +168,30 @@ def tick_message(tick, stamp, datalink_published, world, truth):
     msg.velocities = truth.velocity.ravel().tolist()
     msg.cooperative = [bool(spec.cooperative) for spec in world.scenario.aircraft]
     msg.wing_spans = [float(v) for v in world.wing_spans]
-    msg.dynamics_states = world.states.ravel().tolist()
-    msg.commands = world.commands.ravel().tolist()
-    msg.plans = world.plans.ravel().tolist()
-    msg.cruise_speeds = world.cruise_speed.tolist()
     return msg
 
 
-def snapshot_of(msg, time, state_size, command_size):
-    """Return the core Snapshot (true positions; the agent adds surveillance noise) of a Tick."""
+def picture_of(msg, time):
+    """Return the core tick.Picture (true positions; run_tick adds surveillance noise)."""
     count = len(msg.ids)
-    positions = np.asarray(msg.positions, dtype=np.float64).reshape(count, 3)
-    velocities = np.asarray(msg.velocities, dtype=np.float64).reshape(count, 3)
-    return Snapshot(
-        int(msg.tick), time, list(msg.ids), positions, velocities,
-        np.asarray(msg.cooperative, dtype=bool), np.asarray(msg.wing_spans, dtype=np.float64),
-        np.asarray(msg.dynamics_states, dtype=np.float64).reshape(count, state_size),
-        np.asarray(msg.commands, dtype=np.float64).reshape(count, command_size),
-        np.asarray(msg.plans, dtype=np.float64).reshape(count, command_size), positions,
-        velocities)
+    return Picture(int(msg.tick), time, list(msg.ids),
+                   np.asarray(msg.positions, dtype=np.float64).reshape(count, 3),
+                   np.asarray(msg.velocities, dtype=np.float64).reshape(count, 3),
+                   np.asarray(msg.cooperative, dtype=bool),
+                   np.asarray(msg.wing_spans, dtype=np.float64))
+
+
+def own_state_of(msg, index, state_size, command_size):
+    """Return the core tick.OwnState of an AircraftState carrying the onboard arrays.
+
+    Raise MalformedMessageError when the arrays are missing or of the wrong size.
+    """
+    state = np.asarray(msg.dynamics_state, dtype=np.float64)
+    command = np.asarray(msg.command, dtype=np.float64)
+    plan = np.asarray(msg.plan, dtype=np.float64)
+    if state.shape != (state_size,) or command.shape != (command_size,) or \
+            plan.shape != (command_size,):
+        raise MalformedMessageError('onboard arrays missing or of the wrong size')
+    p, v = msg.position, msg.velocity
+    return OwnState(index, state, command, plan, np.array([p.x, p.y, p.z]),
+                    np.array([v.x, v.y, v.z]))

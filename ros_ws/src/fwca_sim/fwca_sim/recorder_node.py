@@ -15,7 +15,6 @@ import time
 from mcap.writer import CompressionType, Writer
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -24,7 +23,8 @@ from std_msgs.msg import String
 from fwca_core.recording import DATALINK_STATS_SUFFIX, RUN_METADATA
 from fwca_core.schemas import schema_text, type_hash
 
-from .executors import make_executor
+from . import topics
+from .executors import node_main
 
 RECORDING_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                            reliability=ReliabilityPolicy.RELIABLE,
@@ -51,7 +51,8 @@ class RecorderNode(Node):
     def __init__(self):
         super().__init__('recorder')
         output = self._declare('output', 'run.mcap', 'MCAP file to write')
-        topics = self._declare('topics', [''], 'topics to subscribe at start, as name:pkg/msg/T')
+        start_topics = self._declare('topics', [''],
+                                     'topics to subscribe at start, as name:pkg/msg/T')
         metadata = self._declare('metadata', '{}', 'JSON object stored as the run metadata')
         self.discovery_period = self._declare('discovery_period', 0.5,
                                               'how often to look for new topics, s')
@@ -76,10 +77,12 @@ class RecorderNode(Node):
         self.writer.add_metadata(RUN_METADATA,
                                  {key: json.dumps(value) for key, value in document.items()})
         self.channels = {}
+        self.datalink_topic = self.resolve_topic_name(topics.DATALINK.name)
+        self.status_topic = self.resolve_topic_name(topics.WORLD_STATUS.name)
         self.schemas = {}
         self.sequences = {}
         self.closed = False
-        for entry in topics:
+        for entry in start_topics:
             if entry:
                 topic, _, type_name = entry.partition(':')
                 self.subscribe(topic, type_name)
@@ -90,7 +93,8 @@ class RecorderNode(Node):
             name, default, ParameterDescriptor(description=description)).value
 
     def subscribe(self, topic, type_name):
-        """Start recording one topic."""
+        """Start recording one topic (a relative name resolves in the recorder's namespace)."""
+        topic = self.resolve_topic_name(topic)
         if topic in self.channels:
             return
         if type_name not in self.schemas:
@@ -103,7 +107,8 @@ class RecorderNode(Node):
         self.channels[topic] = channel_id
         self.sequences[channel_id] = 0
         if topic.endswith(DATALINK_STATS_SUFFIX):
-            self.stats_channels[channel_id] = topic.strip('/').split('/')[0]
+            self.stats_channels[channel_id] = topic.removesuffix(
+                DATALINK_STATS_SUFFIX).rpartition('/')[2]
         self.create_subscription(
             message_class(type_name), topic,
             lambda data, channel_id=channel_id: self.write(channel_id, data), RECORDING_QOS,
@@ -133,11 +138,11 @@ class RecorderNode(Node):
         self.writer.add_message(channel_id=channel_id, log_time=now, data=bytes(data),
                                 publish_time=now, sequence=self.sequences[channel_id])
         self.last_write = time.monotonic()
-        if channel_id == self.channels.get('/datalink'):
+        if channel_id == self.channels.get(self.datalink_topic):
             self.datalink_recorded += 1
         elif channel_id in self.stats_channels:
             self.stats_recorded.add(self.stats_channels[channel_id])
-        elif channel_id == self.channels.get('/world/status') and b'finished' in bytes(data):
+        elif channel_id == self.channels.get(self.status_topic) and b'finished' in bytes(data):
             self.finished_at = self.last_write
             self._expect(bytes(data))
 
@@ -175,28 +180,24 @@ class RecorderNode(Node):
             self.stream.close()
 
 
-def main(args=None):
-    """Entry point of `ros2 run fwca_sim recorder`; stops cleanly on SIGINT or SIGTERM."""
-    rclpy.init(args=args)
-    node = RecorderNode()
-    executor = make_executor()
-    executor.add_node(node)
+def record(node, executor):
+    """Record until the run is over (RecorderNode.done) or SIGTERM, then close the file."""
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
     try:
         while not stop and not node.done():
             executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
     finally:
-        # Take what already arrived before closing the file.
+        # Take what already arrived before closing the file (also after Ctrl-C).
         drain_until = time.monotonic() + 0.3
         while time.monotonic() < drain_until and rclpy.ok():
             executor.spin_once(timeout_sec=0.02)
         node.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+
+
+def main(args=None):
+    """Entry point of `ros2 run fwca_sim recorder`; stops cleanly on SIGINT or SIGTERM."""
+    return node_main(RecorderNode, record, args)
 
 
 if __name__ == '__main__':

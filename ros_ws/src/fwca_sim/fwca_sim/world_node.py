@@ -1,9 +1,11 @@
 """The `world` node: integrates every aircraft of a scenario and owns simulated time.
 
-Publishes `/clock`, each aircraft's true state as `nav_msgs/Odometry` on `/<id>/truth` (ENU
-`map` frame) and as `fwca_msgs/AircraftState` on `/<id>/state`, and flies the commands that
-arrive on `/<id>/command`. At each instant at which agents have work (fwca_core.schedule) it
-announces a `fwca_msgs/Tick` on `/world/tick` carrying every aircraft's state. In lockstep mode
+Publishes `/clock`, each aircraft's true state as `nav_msgs/Odometry` on `<id>/truth` (ENU
+`map` frame) and as `fwca_msgs/AircraftState` on `<id>/state`, and flies the commands that
+arrive on `<id>/command` (names relative to its namespace: fwca_sim.topics). At each instant at
+which agents have work (fwca_core.schedule) it publishes each agent's own onboard state on
+`<id>/state` (the autopilot arrays filled) and announces a `fwca_msgs/Tick` on `world/tick`
+carrying the surveillance picture of every aircraft. In lockstep mode
 it then waits until every agent named in `agents` has answered on `/lockstep/done` and its
 commands have arrived, so the outcome does not depend on the machine's load; in realtime mode it
 keeps wall-clock pace and waits for nobody. The physics is fwca_core.world.World; this node only
@@ -15,14 +17,12 @@ import json
 import sys
 import time
 
-from builtin_interfaces.msg import Time
 from fwca_msgs.msg import AircraftCommand, AircraftState, Tick, TickDone
 from geometry_msgs.msg import PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from scipy.spatial.distance import pdist
 from std_msgs.msg import String
@@ -36,7 +36,8 @@ from fwca_core.scenario import load_scenario
 from fwca_core.schedule import Schedule
 from fwca_core.world import World
 
-from .convert import autopilot_command, tick_message
+from . import topics
+from .convert import autopilot_command, stamp_of, tick_message
 from .executors import FINAL_DRAIN_S, node_main, spin_for
 
 # Reliable and unbounded so that the recorder loses nothing (PLATFORM.md: KEEP_LAST drops).
@@ -46,14 +47,6 @@ PATH_EVERY = 25  # a Path pose every 25th /tf (1 Hz), the whole Path republished
 STATE_FIELDS = [dyn.Y_AIRSPEED, dyn.Y_ALPHA, dyn.Y_BETA, dyn.Y_LOAD_FACTOR, dyn.Y_BANK,
                 dyn.Y_PITCH, dyn.Y_HEADING, dyn.Y_FLIGHT_PATH, dyn.Y_ELEVATOR, dyn.Y_AILERON,
                 dyn.Y_RUDDER, dyn.Y_THROTTLE, dyn.Y_THRUST]
-RECORDED_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
-
-
-def stamp_of(seconds):
-    """Return a builtin_interfaces/Time for a simulated time in seconds."""
-    nanoseconds = round(seconds * 1e9)
-    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
 class WorldNode(Node):
@@ -85,13 +78,12 @@ class WorldNode(Node):
         self.world = World(self.scenario, config, step)
         self.steps_per_sample = max(1, round(1.0 / (truth_rate * step)))
         self.total_steps = round(self.scenario.duration / step)
-        self.clock_pub = self.create_publisher(Clock, '/clock', RECORDED_QOS)
-        self.status_pub = self.create_publisher(String, '/world/status', RECORDED_QOS)
-        self.tick_pub = self.create_publisher(Tick, '/world/tick', RECORDED_QOS)
-        self.tf_pub = self.create_publisher(TFMessage, '/tf', RECORDED_QOS)
-        self.progress_pub = self.create_publisher(String, '/world/progress', RECORDED_QOS)
-        self.path_pubs = [self.create_publisher(Path, f'/{i}/path', RECORDED_QOS)
-                          for i in self.world.ids]
+        self.clock_pub = self._publisher(Clock, topics.CLOCK)
+        self.status_pub = self._publisher(String, topics.WORLD_STATUS)
+        self.tick_pub = self._publisher(Tick, topics.TICK)
+        self.tf_pub = self._publisher(TFMessage, topics.TF)
+        self.progress_pub = self._publisher(String, topics.WORLD_PROGRESS)
+        self.path_pubs = [self._publisher(Path, topics.PATH, i) for i in self.world.ids]
         self.paths = [Path() for _ in self.world.ids]
         for path in self.paths:
             path.header.frame_id = 'map'
@@ -100,20 +92,24 @@ class WorldNode(Node):
         self.samples = 0
         self.pairs = [(i, j) for i in range(len(self.world.ids))
                       for j in range(i + 1, len(self.world.ids))]
-        self.create_subscription(TickDone, '/lockstep/done', self._on_done, RECORDED_QOS)
+        self.create_subscription(TickDone, topics.DONE.name, self._on_done, topics.DONE.qos)
         self.truth_pubs, self.state_pubs = [], []
         self.commands_received = {}
         self.commands_dropped = 0
         self.done = {}  # agent id -> (tick, commands_sent, datalink_sent) of its last TickDone
         for aircraft_id in self.world.ids:
-            self.truth_pubs.append(
-                self.create_publisher(Odometry, f'/{aircraft_id}/truth', RECORDED_QOS))
-            self.state_pubs.append(
-                self.create_publisher(AircraftState, f'/{aircraft_id}/state', RECORDED_QOS))
+            self.truth_pubs.append(self._publisher(Odometry, topics.TRUTH, aircraft_id))
+            self.state_pubs.append(self._publisher(AircraftState, topics.STATE, aircraft_id))
             self.create_subscription(
-                AircraftCommand, f'/{aircraft_id}/command',
+                AircraftCommand, topics.of_aircraft(topics.COMMAND, aircraft_id),
                 lambda msg, aircraft_id=aircraft_id: self._on_command(aircraft_id, msg),
-                RECORDED_QOS)
+                topics.COMMAND.qos)
+        self.agent_rows = [self.world.index[a] for a in self.agent_ids]
+        self.agent_row_set = set(self.agent_rows)
+
+    def _publisher(self, message_type, topic, aircraft_id=None):
+        name = topic.name if aircraft_id is None else topics.of_aircraft(topic, aircraft_id)
+        return self.create_publisher(message_type, name, topic.qos)
 
     def _declare(self, name, default, description):
         return self.declare_parameter(
@@ -127,7 +123,7 @@ class WorldNode(Node):
             command = autopilot_command(msg)
         except ValueError as error:
             self.commands_dropped += 1
-            self.get_logger().warning(f'dropped a command on /{aircraft_id}/command: {error}')
+            self.get_logger().warning(f'dropped a command for {aircraft_id}: {error}')
             return
         self.commands_received[aircraft_id] = self.commands_received.get(aircraft_id, 0) + 1
         self.world.apply_command(aircraft_id, command)
@@ -149,8 +145,9 @@ class WorldNode(Node):
         return {a: self.done[a][2] if a in self.done else 0 for a in self.agent_ids}
 
     def publish_tick(self):
-        """Announce the present instant to the agents."""
+        """Announce the present instant to the agents: each one's own state, then the Tick."""
         truth = self.world.truth()
+        self.publish_states(truth, self.agent_rows)
         self.tick_pub.publish(tick_message(self.world.steps_taken, stamp_of(truth.time),
                                            self.datalink_published(), self.world, truth))
 
@@ -162,7 +159,7 @@ class WorldNode(Node):
             return False
         # every agent listens to the ticks and has its TickDone publisher matched
         return (self.tick_pub.get_subscription_count() >= needed + len(self.agent_ids)
-                and self.count_publishers('/lockstep/done') >= len(self.agent_ids))
+                and self.count_publishers(topics.DONE.name) >= len(self.agent_ids))
 
     def publish_sample(self):
         """Publish /clock and every aircraft's truth and state at the present simulated time."""
@@ -176,15 +173,34 @@ class WorldNode(Node):
         states = self.world.states
         # Odometry's twist is in the child frame: body FLU (the dynamics' body axes are FRD).
         body_velocity = states[:, dyn.X_U:dyn.X_W + 1] * (1.0, -1.0, -1.0)
-        outputs = truth.outputs[:, STATE_FIELDS]
         for i, aircraft_id in enumerate(self.world.ids):
             self.truth_pubs[i].publish(encode_odometry(
                 truth.time, 'map', f'{aircraft_id}/base_link', truth.position[i],
                 truth.orientation[i], body_velocity[i], truth.angular_velocity[i]))
+        # At an instant agents have work, their aircraft's state goes out with the Tick (after
+        # the commands that arrived), carrying the onboard arrays: one message per instant.
+        work = bool(self.agent_ids) and bool(self.schedule.due(self.world.steps_taken))
+        self.publish_states(truth, [i for i in range(len(self.world.ids))
+                                    if not (work and i in self.agent_row_set)])
+
+    def publish_states(self, truth, rows):
+        """Publish the AircraftState of the given aircraft (rows of the world's arrays).
+
+        At an instant agents have work, the agents' own ones carry their onboard arrays
+        (dynamics state, command, plan).
+        """
+        world = self.world
+        tick = world.steps_taken
+        work = bool(self.agent_ids) and bool(self.schedule.due(tick))
+        outputs = truth.outputs[:, STATE_FIELDS]
+        for i in rows:
+            onboard = (world.states[i].tolist(), world.commands[i].tolist(),
+                       world.plans[i].tolist()) if work and i in self.agent_row_set else None
             self.state_pubs[i].publish(encode_aircraft_state(
-                truth.time, aircraft_id, truth.position[i], truth.velocity[i],
+                truth.time, world.ids[i], truth.position[i], truth.velocity[i],
                 truth.orientation[i], truth.angular_velocity[i], outputs[i],
-                int(self.world.commands[i, dyn.C_MODE]), self.world.active_maneuver[i]))
+                int(world.commands[i, dyn.C_MODE]), world.active_maneuver[i],
+                tick=tick if onboard is not None else 0, onboard=onboard))
 
     def publish_viewer_topics(self, truth, stamp, samples):
         """Publish /tf (map -> <id>/base_link) and, every few samples, each flown Path."""

@@ -1,0 +1,61 @@
+"""The strategy seam: what every collision-avoidance strategy provides.
+
+A strategy makes one agent per cooperative aircraft (`make_agent`) and runs the modules due at a
+tick for any number of its agents at once (`run_modules`: the in-process engine batches a whole
+swarm, the ROS node passes its one agent). What it shares with other aircraft beyond the common
+trajectory message rides in TrajectoryMessage.intent, bytes it owns, labelled
+`intent_format` = '<name>/<version>' so that a receiver can tell a format it does not read.
+Its parameters are one frozen dataclass (`Parameters`) whose fields carry
+parameters.parameter(...) metadata: config/algorithm.yaml's `strategies.<name>` section sets
+them, and the agent node declares them as typed, read-only ROS parameters, in one loop.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class NoParameters:
+    """The parameters of a strategy that has none beyond config/algorithm.yaml's."""
+
+
+@dataclass(frozen=True)
+class AircraftSetup:
+    """What an agent knows of its own aircraft when it starts.
+
+    params: its airframe parameter vector (fwca_core.airframe P_*); cruise_speed m/s: what its
+    autothrottle holds; wing_span m; dsd m: the desired separation distance of MASD in force.
+    """
+
+    id: str  # noqa: A003 - the aircraft id
+    params: np.ndarray
+    cruise_speed: float
+    wing_span: float
+    dsd: float
+
+
+class Strategy:
+    """Base class of a strategy (see the module docstring). Subclasses set the class fields."""
+
+    name: str = ''
+    intent_format: str = ''  # '<name>/<version>' of the intent bytes it sends; '' for none
+    Parameters: type = NoParameters
+
+    def __init__(self, algorithm, parameters=None):
+        self.algorithm = algorithm
+        self.parameters = self.Parameters() if parameters is None else parameters
+
+    def make_agent(self, aircraft: AircraftSetup, mailbox=None):
+        """Return the agent of one aircraft (mailbox: see agent.Agent)."""
+        raise NotImplementedError
+
+    def run_modules(self, agents, due, picture, own_states):
+        """Run the modules due for each agent; return (commands, outgoing messages).
+
+        :param agents: this strategy's agents; own_states: each one's tick.OwnState
+        :param due: the module names due now (schedule.MODULES order)
+        :param picture: the tick.Picture every agent sees
+        :returns: [(aircraft id, AutopilotCommand)], [(agent, TrajectoryMessage)]
+        """
+        raise NotImplementedError

@@ -1,0 +1,95 @@
+"""One tick of the shared timeline, the same for every transport: deliver, decide, act.
+
+`run_tick` is the one place the order of a tick is written. The in-process engine, the ROS
+`agent` node and tools/bench_core all call it with their own Transport:
+
+  1. `transport.deliver(tick)`: datalink copies due by now go into the agents' mailboxes;
+  2. if a module is due: `transport.observe(tick)` gives what the agents may know now, the
+     surveillance Picture of every aircraft and each agent's OwnState, and surveillance noise
+     is applied to the picture (`surveillance_positions`: the same draws on every transport);
+  3. the strategy runs the modules due (`Strategy.run_modules`, batched over the agents given);
+  4. `transport.command(...)` carries out each command and `transport.send(...)` shares each
+     outgoing message.
+
+A Picture holds no aircraft's autopilot internals: each agent reads those of its own aircraft
+only (OwnState), as an onboard computer would.
+"""
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from .schedule import surveillance_positions
+
+
+@dataclass
+class Picture:
+    """What surveillance tells every agent at one instant (arrays in scenario order).
+
+    positions (N, 3) m ENU (noise applied by run_tick), velocities (N, 3) m/s ENU, cooperative
+    (N,) bool, wing_spans (N,) m.
+    """
+
+    tick: int
+    time: float
+    ids: list
+    positions: np.ndarray
+    velocities: np.ndarray
+    cooperative: np.ndarray
+    wing_spans: np.ndarray
+
+
+@dataclass
+class OwnState:
+    """What one aircraft's onboard computer reads of itself at an instant.
+
+    index: its row in the Picture; state (STATE_SIZE,): its dynamics state (fwca_core.dynamics
+    X_*, including the autopilot's integrator states); command, plan (COMMAND_SIZE,): the
+    autopilot command row it flies and its plan's hold row; position m and velocity m/s ENU:
+    its navigation solution (where it sends from).
+    """
+
+    index: int
+    state: np.ndarray
+    command: np.ndarray
+    plan: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+
+
+class Transport(Protocol):
+    """What carries a tick's inputs to the agents and their outputs to the world."""
+
+    def deliver(self, tick: int) -> None:
+        """Put the datalink copies due at `tick` into the agents' mailboxes."""
+
+    def observe(self, tick: int) -> tuple[Picture, list[OwnState]]:
+        """Return the surveillance Picture (true positions) and each agent's OwnState."""
+
+    def command(self, aircraft_id: str, command) -> None:
+        """Make an aircraft fly an AutopilotCommand from now on."""
+
+    def send(self, outgoing: list) -> None:
+        """Share [(agent, TrajectoryMessage)] on the datalink."""
+
+
+def run_tick(tick: int, due: list, strategy, agents: list, transport: Transport,
+             seed: int, surveillance_noise_m: float) -> None:
+    """Run one tick (see the module docstring).
+
+    :param due: the modules due at this tick (schedule.Schedule.due)
+    :param strategy: the strategies.Strategy the agents belong to
+    :param seed: seed of the surveillance noise draws
+    """
+    transport.deliver(tick)
+    if not due or not agents:
+        return
+    picture, own_states = transport.observe(tick)
+    picture.positions = surveillance_positions(picture.positions, picture.ids, seed, tick,
+                                               surveillance_noise_m)
+    commands, outgoing = strategy.run_modules(agents, due, picture, own_states)
+    for aircraft_id, command in commands:
+        transport.command(aircraft_id, command)
+    if outgoing:
+        transport.send(outgoing)
