@@ -1,5 +1,7 @@
 """The in-process engine on scenario oracles: separation at every step, timing, determinism."""
 
+from dataclasses import dataclass
+import itertools
 import json
 import subprocess
 import sys
@@ -7,6 +9,8 @@ import sys
 import numpy as np
 import pytest
 
+from fwca_core import evaluation
+from fwca_core.algorithm_config import load_algorithm_config
 from fwca_core.engine import Engine
 from fwca_core.paths import config_dir, scenarios_dir
 from fwca_core.scenario import load_scenario
@@ -14,6 +18,7 @@ from fwca_core.summary import pairwise_minima
 from test_world import baseline_minima, PAPER_SCENARIOS
 
 DATA = __import__('pathlib').Path(__file__).parent / 'data'
+ALGORITHM = load_algorithm_config(config_dir() / 'algorithm.yaml')
 
 
 def fly(name_or_path, **options):
@@ -31,12 +36,66 @@ def pairwise_distance(result):
     return np.linalg.norm(result.positions[:, i] - result.positions[:, j], axis=-1)
 
 
+@dataclass
+class PaperFlight:
+    """One paper scenario flown with avoidance: what the engine returned and what it scored.
+
+    evaluations: the input of every call of fwca_core.evaluation.evaluate made during the run,
+    copied (one tuple (id, maneuvers, positions (M, K, 3), t0, fixed) per member).
+    """
+
+    name: str
+    scenario: object
+    result: object
+    baseline: list
+    evaluations: list
+
+
+def spy_on_evaluate(calls):
+    """Record the members of every evaluate call into `calls`; return the undo function.
+
+    Every fwca_core module that imported `evaluate` by name gets the recording wrapper, so the
+    spy sees the calls wherever the agent's code lives. It only copies; results are unchanged.
+    """
+    original = evaluation.evaluate
+
+    def recording(members, *args, **kwargs):
+        calls.append([(m.id, list(m.maneuvers), np.array(m.positions, dtype=float),
+                       float(m.t0), m.fixed) for m in members])
+        return original(members, *args, **kwargs)
+
+    patched = [(module, name) for module_name, module in list(sys.modules.items())
+               if module_name.split('.')[0] == 'fwca_core'
+               for name, value in list(vars(module).items()) if value is original]
+    for module, name in patched:
+        setattr(module, name, recording)
+
+    def undo():
+        for module, name in patched:
+            setattr(module, name, original)
+    return undo
+
+
 @pytest.fixture(scope='module', params=PAPER_SCENARIOS)
-def paper_run(request):
-    """Each paper scenario flown with avoidance, beside its baseline."""
-    scenario, result = fly(request.param)
+def paper_flight(request):
+    """Each paper scenario flown with avoidance, beside its baseline, its evaluations recorded."""
+    scenario = load_scenario(scenarios_dir() / f'{request.param}.yaml', config_dir())
+    engine = Engine(scenario, config_dir())
+    calls = []
+    undo = spy_on_evaluate(calls)
+    try:
+        result = engine.run()
+    finally:
+        undo()
     _, baseline = baseline_minima(request.param)
-    return request.param, scenario, result, baseline
+    return PaperFlight(request.param, scenario, result, baseline, calls)
+
+
+@pytest.fixture(scope='module')
+def paper_run(paper_flight):
+    """Each paper scenario flown with avoidance, beside its baseline."""
+    flight = paper_flight
+    return flight.name, flight.scenario, flight.result, flight.baseline
 
 
 def test_separation_is_kept_at_every_step(paper_run):
@@ -68,23 +127,109 @@ def test_every_maneuver_is_followed_by_a_recovery(paper_run):
             assert mine[-1]['t'] > scenario.duration - 8.0, (name, aircraft_id, mine)
 
 
-def test_decisions_log_scores_every_combination(paper_run):
-    """Each evaluation logs 3^N scored combinations, the tag and the agreement."""
-    name, _, result, _ = paper_run
-    assert result.decisions
+def canonical_rows(options, committed):
+    """Return every combination of a decision, in the canonical (tie-breaking) order."""
+    members = sorted(options)
+    choices = [[committed[m]] if m in committed else options[m] for m in members]
+    return [list(row) for row in itertools.product(*choices)]
+
+
+def scores_from_trajectories(call):
+    """Score every combination of one evaluation's members, from eq. 5-11, in plain numpy.
+
+    Each trajectory has points at t0 + dt, dt = step ... horizon; two are compared on the
+    instants both cover, PAD = min(|P_i - P_j| - UD(t - t0_i) - UD(t - t0_j)) with
+    UD(dt) = 0.425 dt^2 + 1.19 dt (eq. 11). Per combination: touching (some PAD <= 0), the total
+    overlap of the touching pairs, m, and the cost, the sum of 1/PAD of the others, 1/m.
+    Returns {combination (tuple of maneuvers, members by id): (touching, overlap, cost)}.
+    """
+    step = ALGORITHM.prediction_horizon_s / ALGORITHM.prediction_points
+    members = sorted(call, key=lambda m: m[0])
+    t0s = [m[3] for m in members]
+    points = members[0][2].shape[1]
+    start, end = max(t0s) + step, min(t0s) + step * points
+    instants = start + step * np.arange(int(np.floor((end - start) / step + 1e-9)) + 1)
+    sampled = []
+    for _, _, positions, t0, _ in members:
+        knots = t0 + step * np.arange(1, points + 1)
+        sampled.append(np.stack([[np.interp(instants, knots, option[:, axis])
+                                  for axis in range(3)] for option in positions]))
+    pads = {}
+    for i, j in itertools.combinations(range(len(members)), 2):
+        distance = np.linalg.norm(sampled[i][:, None] - sampled[j][None], axis=2)
+        radii = sum(0.425 * dt ** 2 + 1.19 * dt for dt in (instants - t0s[i], instants - t0s[j]))
+        pads[i, j] = (distance - radii).min(axis=-1)
+    choices = [[m[4]] if m[4] is not None else range(len(m[1])) for m in members]
+    scores = {}
+    for combination in itertools.product(*choices):
+        values = [pads[i, j][combination[i], combination[j]] for i, j in pads]
+        scores[tuple(members[k][1][c] for k, c in enumerate(combination))] = (
+            any(v <= 0 for v in values), sum(-v for v in values if v <= 0),
+            sum(1.0 / v for v in values if v > 0))
+    return scores
+
+
+def ranks_before(a, b, tolerance=1e-9):
+    """Return whether score a may rank before score b (touching last, then overlap, then cost)."""
+    if a[0] != b[0]:
+        return not a[0]
+    if abs(a[1] - b[1]) > tolerance:
+        return a[1] < b[1]
+    return a[2] <= b[2] + tolerance
+
+
+def test_decisions_log_scores_every_combination(paper_flight):
+    """Each logged score is recomputed from the trajectories evaluated; the best is the argmin.
+
+    Every evaluation logs the 3^N combinations (committed members at their maneuver), each once,
+    scored as eq. 5-11 score them from the members' trajectories (recomputed here, not by the
+    engine's kernel), best first: all-clear combinations by cost, then touching ones by overlap,
+    exact ties in the canonical order; the solution and the tag are the best combination.
+    """
+    result, calls = paper_flight.result, paper_flight.evaluations
+    assert result.decisions and len(calls) >= len(result.decisions)
+    by_members = {}
+    for call in calls:
+        committed = {m[0]: m[1][m[4]] for m in call
+                     if m[4] is not None and m[1] != ['present_motion']}
+        key = json.dumps([{m[0]: m[1] for m in call}, committed], sort_keys=True)
+        by_members.setdefault(key, []).append(call)
+    recomputed = {}
     for decision in result.decisions:
-        options = decision['options']
-        committed = decision['committed']
-        scores = decision['scores']
-        expected = int(np.prod([1 if k in committed else len(v) for k, v in options.items()]))
-        assert len(scores['combinations']) == len(scores['cost']) == expected
-        assert sorted(scores['members']) == sorted(options)
-        for member, maneuver in committed.items():
-            column = scores['members'].index(member)
-            assert all(row[column] == maneuver for row in scores['combinations'])
-        # best first: the solution is the first combination
-        best = dict(zip(scores['members'], scores['combinations'][0]))
-        assert best == decision['solution']
+        options, committed, scores = decision['options'], decision['committed'], decision['scores']
+        assert scores['members'] == sorted(options)
+        canonical = canonical_rows(options, committed)
+        assert sorted(scores['combinations']) == sorted(canonical), decision['t']
+        assert len(scores['touching']) == len(scores['overlap_m']) == len(scores['cost']) == \
+            len(canonical)
+        logged = list(zip(map(tuple, scores['combinations']), scores['touching'],
+                          scores['overlap_m'], scores['cost']))
+        # The evaluation that produced it: same members, options and commitments, predicted in
+        # the last prediction period, whose recomputed scores are the logged ones (rounded).
+        key = json.dumps([options, committed], sort_keys=True)
+        match = None
+        for call in by_members.get(key, []):
+            if not decision['t'] - 0.1 - 1e-6 <= max(m[3] for m in call) <= decision['t'] + 1e-6:
+                continue
+            if id(call) not in recomputed:
+                recomputed[id(call)] = scores_from_trajectories(call)
+            mine = recomputed[id(call)]
+            if all(mine[row][0] == touching and abs(mine[row][1] - overlap) <= 5.0001e-4
+                   and abs(mine[row][2] - cost) <= 5.0001e-7
+                   for row, touching, overlap, cost in logged):
+                match = mine
+                break
+        assert match is not None, ('no evaluation scores as logged', paper_flight.name,
+                                   decision['t'], decision['id'])
+        order = [tuple(row) for row in scores['combinations']]
+        index = {tuple(row): k for k, row in enumerate(canonical)}
+        for a, b in zip(order, order[1:]):
+            assert ranks_before(match[a], match[b]), (decision['t'], decision['id'], a, b)
+            if match[a] == match[b]:
+                assert index[a] < index[b], (decision['t'], decision['id'], a, b)
+        best = order[0]
+        assert all(ranks_before(match[best], match[row]) for row in order)
+        assert dict(zip(scores['members'], best)) == decision['solution']
         assert decision['tag'] == decision['solution'][decision['id']]
 
 
