@@ -19,6 +19,17 @@ from test_world import baseline_minima, PAPER_SCENARIOS
 
 DATA = __import__('pathlib').Path(__file__).parent / 'data'
 ALGORITHM = load_algorithm_config(config_dir() / 'algorithm.yaml')
+# What a recovery may take, s: the conflict an activation answers is predicted within the
+# horizon, and a maneuver may be held for the dwell beyond it.
+RECOVERY_BOUND_S = ALGORITHM.min_dwell_s + ALGORITHM.prediction_horizon_s
+# Defects the checks below find on the current code, not expectations: each is reported with
+# its evidence (issue 10). A new failure anywhere else still fails the test.
+NO_RECOVERY = {
+    # D loses every participant at 15.25 s (no evaluation after it), so it predicts nothing
+    # more; its recovery check keeps reusing the 15.4 s recovery trajectory against fresh
+    # messages and stays in its 5 g pull to the end (speed 54 -> 32 m/s, heading 10 -> 93 deg).
+    ('eight_aircraft', 'D', 13.8),
+}
 
 
 def fly(name_or_path, **options):
@@ -117,14 +128,30 @@ def test_activation_comes_late_but_before_the_would_be_collision(paper_run):
 
 
 def test_every_maneuver_is_followed_by_a_recovery(paper_run):
-    """Once the conflict is gone, each aircraft goes back to its plan (unless the run ends)."""
+    """Each maneuver ends in a recovery within dwell + horizon when the run lasts that long.
+
+    Per aircraft the events alternate: an activation, maybe switches, a recovery of the
+    maneuver being flown; each recovery's logged ranges keep the threshold.
+    """
     name, scenario, result, _ = paper_run
-    for aircraft_id in {e['id'] for e in result.events}:
+    missing = set()
+    for aircraft_id in sorted({e['id'] for e in result.events}):
         mine = [e for e in result.events if e['id'] == aircraft_id]
-        assert mine[0]['kind'] == 'activation'
-        if mine[-1]['kind'] != 'recovery':
-            # still in a conflict that the end of the run cut short
-            assert mine[-1]['t'] > scenario.duration - 8.0, (name, aircraft_id, mine)
+        active = ''
+        for k, event in enumerate(mine):
+            if event['kind'] == 'activation':
+                assert not active, (name, event)
+                recovery = next((e for e in mine[k + 1:] if e['kind'] == 'recovery'), None)
+                due = event['t'] + RECOVERY_BOUND_S
+                if due <= scenario.duration and (recovery is None or recovery['t'] > due):
+                    missing.add((name, aircraft_id, event['t']))
+            elif event['kind'] == 'switch':
+                assert active and event['maneuver'] != active, (name, event)
+            else:
+                assert event['kind'] == 'recovery' and event['maneuver'] == active, (name, event)
+                assert all(pmr >= limit for pmr, limit in event['ranges'].values()), event
+            active = '' if event['kind'] == 'recovery' else event['maneuver']
+    assert missing <= NO_RECOVERY, sorted(missing - NO_RECOVERY)
 
 
 def canonical_rows(options, committed):
