@@ -3,6 +3,7 @@
 from dataclasses import dataclass
 import itertools
 import json
+import math
 import subprocess
 import sys
 
@@ -29,6 +30,19 @@ NO_RECOVERY = {
     # more; its recovery check keeps reusing the 15.4 s recovery trajectory against fresh
     # messages and stays in its 5 g pull to the end (speed 54 -> 32 m/s, heading 10 -> 93 deg).
     ('eight_aircraft', 'D', 13.8),
+}
+ASSUMED_OTHERWISE = {
+    # (scenario, t, aircraft activating, partner flying something else than it assumed)
+    # G's activation cross-check at 11.4 s replied to its partners' tags with +60, not the +30
+    # it had declared at 11.3 s; B acted on the declared tag one step later.
+    ('eight_aircraft', 11.5, 'B', 'G'),
+    # G flies +60 since 11.4 s but tags +30; D's activation cross-check fixes a partner to its
+    # tag even when the partner is flying another maneuver.
+    ('eight_aircraft', 12.2, 'D', 'G'),
+    # A and B activate in the same tick, each replying to the other's previous tag (A: -60,
+    # B: +90), and each changes its own: neither flies what the other assumed.
+    ('eight_aircraft', 14.0, 'A', 'B'),
+    ('eight_aircraft', 14.0, 'B', 'A'),
 }
 
 
@@ -125,6 +139,66 @@ def test_activation_comes_late_but_before_the_would_be_collision(paper_run):
     conflict = min(baseline, key=lambda p: p['min_distance'])
     assert first >= 1.0, name  # nobody maneuvers at the start
     assert conflict['t'] - 6.0 <= first < conflict['t'], (name, first, conflict)
+
+
+def flying(events, aircraft_id, t, *, before):
+    """Return the maneuver an aircraft flies after its events up to t ('' when none).
+
+    before=True counts only the events before the tick t, False those of the tick too.
+    """
+    maneuver = ''
+    for event in events:
+        if event['id'] == aircraft_id and (event['t'] < t - 1e-9 if before
+                                           else event['t'] <= t + 1e-9):
+            maneuver = '' if event['kind'] == 'recovery' else event['maneuver']
+    return maneuver
+
+
+class Declarations:
+    """What each aircraft declared on the datalink, rebuilt from the run's log alone.
+
+    An aircraft's message at a prediction tick carries its tag (the preferred maneuver of its
+    last evaluation: '' once it recovers, or at an evaluation it had nothing to evaluate) and
+    the maneuver it flies. Within a tick prediction runs before evaluation and activation, and a
+    message is heard from the next tick on, so an evaluation at t works on the senders' messages
+    of the last prediction tick before t (the engine's documented order, lossless instant link).
+    """
+
+    def __init__(self, result):
+        self.events = result.events
+        self.changes = {}
+        for k, d in enumerate(result.decisions):
+            rank = 0 if d['trigger'] == 'schedule' else 1
+            self.changes.setdefault(d['id'], []).append((d['t'], rank, k, d['tag']))
+        for e in result.events:
+            if e['kind'] == 'recovery':
+                self.changes.setdefault(e['id'], []).append((e['t'], 1, -1, ''))
+        evaluated = {(d['id'], d['t']) for d in result.decisions if d['trigger'] == 'schedule'}
+        period = 1.0 / ALGORITHM.evaluation_rate_hz
+        for aircraft_id in {d['id'] for d in result.decisions}:
+            for k in range(round(result.times[-1] / period) + 1):
+                if (aircraft_id, round(k * period, 3)) not in evaluated:
+                    self.changes[aircraft_id].append((round(k * period, 3), 0, -1, ''))
+        for changes in self.changes.values():
+            changes.sort()
+
+    @staticmethod
+    def sent_before(t):
+        """Return the last prediction tick before t, s."""
+        period = 1.0 / ALGORITHM.prediction_rate_hz
+        return round((math.ceil(t / period - 1e-6) - 1) * period, 3)
+
+    def heard_at(self, aircraft_id, t):
+        """Return (tag, active maneuver) of the aircraft's message an evaluation at t used."""
+        sent = self.sent_before(t)
+        tags = [tag for when, _, _, tag in self.changes.get(aircraft_id, []) if when < sent - 1e-9]
+        return (tags[-1] if tags else ''), flying(self.events, aircraft_id, sent, before=True)
+
+
+def heard(decision):
+    """Return the cooperative participants whose trajectories a decision used."""
+    return [k for k, v in decision['options'].items()
+            if k != decision['id'] and v != ['present_motion']]
 
 
 def test_every_maneuver_is_followed_by_a_recovery(paper_run):
@@ -261,13 +335,56 @@ def test_decisions_log_scores_every_combination(paper_flight):
 
 
 def test_participants_agree_when_the_maneuvers_are_flown(paper_run):
-    """At each activation the aircraft's last evaluation agreed with its participants' tags."""
+    """The agreement flags follow from the tags the partners sent, and the flown is the assumed.
+
+    For every decision, from the partners' tags and maneuvers rebuilt from the log alone:
+    'agreed' when every partner's tag is its maneuver in the solution; 'leader' when some
+    disagree and all of those have larger ids; 'follow' when a smaller id disagreed, whose tag
+    the solution then takes. An activation's cross-check fixes each partner to its tag (or, with
+    none, to the maneuver it flies). At each activation the aircraft flies its cross-check's
+    choice, and every partner flying a maneuver after that tick flies the one it was assumed to.
+    """
     name, _, result, _ = paper_run
+    declared = Declarations(result)
+    for decision in result.decisions:
+        me, t, solution = decision['id'], decision['t'], decision['solution']
+        options, committed = decision['options'], decision['committed']
+        partners = {x: declared.heard_at(x, t) for x in heard(decision)}
+        context = (name, t, me, decision['resolution'], partners)
+        if decision['trigger'] == 'activation':
+            fixed = {x: tag if tag in options[x] else active
+                     for x, (tag, active) in partners.items()
+                     if tag in options[x] or active in options[x]}
+            assert committed == fixed, context
+            disagreeing = [x for x, (tag, _) in partners.items() if tag and tag != solution[x]]
+            assert decision['resolution'] == 'agreed' and not disagreeing, context
+            continue
+        flying_now = {x: active for x, (_, active) in partners.items() if active in options[x]}
+        disagreeing = [x for x, (tag, _) in partners.items() if tag and tag != solution[x]]
+        assert decision['agreement'] == (decision['resolution'] == 'agreed'), context
+        if decision['resolution'] == 'agreed':
+            assert not disagreeing and committed == flying_now, context
+        elif decision['resolution'] == 'leader':
+            assert disagreeing and min(disagreeing) > me, context
+            assert committed == flying_now, context
+        else:
+            assert decision['resolution'] == 'follow', context
+            followed = [x for x, (tag, _) in partners.items()
+                        if x < me and tag and committed.get(x) == tag == solution[x]]
+            assert followed, context
+            assert all(v in partners[x] for x, v in committed.items()), context
+    assumed_otherwise = set()
     for event in result.events:
         if event['kind'] != 'activation':
             continue
-        last = [d for d in result.decisions if d['id'] == event['id'] and d['t'] <= event['t']]
-        assert last and last[-1]['resolution'] in ('agreed', 'leader', 'follow')
+        check = [d for d in result.decisions if d['id'] == event['id']
+                 and d['t'] == event['t'] and d['trigger'] == 'activation']
+        assert len(check) == 1 and check[0]['tag'] == event['maneuver'], (name, event)
+        for partner in heard(check[0]):
+            flown = flying(result.events, partner, event['t'], before=False)
+            if flown and check[0]['solution'][partner] != flown:
+                assumed_otherwise.add((name, event['t'], event['id'], partner))
+    assert assumed_otherwise <= ASSUMED_OTHERWISE, sorted(assumed_otherwise - ASSUMED_OTHERWISE)
 
 
 def test_same_seed_same_outcome():
