@@ -244,14 +244,25 @@ def test_touching_cones_rank_below_every_positive_pad_by_overlap_depth():
 
 
 def test_ties_break_the_same_way_whatever_the_member_order():
-    """Symmetric encounter: the same best combination whichever aircraft evaluates."""
+    """Symmetric encounter: both break left or both right, an exact tie; the canonical first wins.
+
+    Canonical order: members by id, each one's options in its pool order. Whichever aircraft
+    evaluates (members given in either order) the first tied combination is chosen; listing A's
+    pool the other way round moves the choice to the other tied combination.
+    """
     a = MemberOptions('A', ['l', 'r'], three_options([0, 0, 0], [0, 80, 0], [-20, 20])[:2],
                       0.0, 10.4)
     b = MemberOptions('B', ['l', 'r'], three_options([0, 800, 0], [0, -80, 0], [20, -20])[:2],
                       0.0, 10.4)
     first = evaluate([a, b], 0.425, 1.19, STEP, POINTS)
     second = evaluate([b, a], 0.425, 1.19, STEP, POINTS)
-    assert first.best == second.best
+    both_left, both_right = [int(np.flatnonzero((first.combinations == row).all(axis=1))[0])
+                             for row in ([0, 0], [1, 1])]
+    assert not first.overlap[both_left] and not first.overlap[both_right]
+    assert first.cost[both_left] == first.cost[both_right]  # a true tie
+    assert first.best == second.best == {'A': 0, 'B': 0}
+    a_reversed = MemberOptions('A', ['r', 'l'], a.positions[::-1], 0.0, 10.4)
+    assert evaluate([b, a_reversed], 0.425, 1.19, STEP, POINTS).best == {'A': 0, 'B': 1}
 
 
 # ---- activation ---------------------------------------------------------------------------
@@ -296,8 +307,9 @@ def test_activation_exactly_when_pmr_crosses_the_threshold(lag_allowance):
             break
     assert activated_at is not None
     check, pmr = activated_at
-    # The PMR falls 2 m per check: the trend check acts one check early, when PMR < threshold + 2
-    assert threshold <= pmr + 2.0 + 1e-6 and pmr < threshold + 2.0 + 1e-6
+    # The PMR falls 2 m per check: the trend check acts one check early, at the first check
+    # where PMR < threshold + 2 (the one before had PMR >= threshold + 2, so PMR >= threshold)
+    assert threshold <= pmr < threshold + 2.0 + 1e-6
     assert command.mode == 'maneuver' and command.maneuver == 'roll_pull_0'
     assert agent.events[-1]['kind'] == 'activation'
 
