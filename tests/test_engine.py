@@ -397,12 +397,20 @@ def test_same_seed_same_outcome():
 
 @pytest.mark.parametrize('name', ['head_on', 'four_aircraft'])
 def test_lossy_late_datalink_still_keeps_separation(name):
-    """With 0.1 s latency and 20 % loss the head-on and four-aircraft scenarios keep separation."""
+    """With 0.1 s latency and 20 % loss the head-on and four-aircraft scenarios keep separation.
+
+    The channel loses a fifth of the copies (within 4 binomial sigmas), and every copy sent is
+    delivered, dropped, or still on its way at the end (at most one latency of messages).
+    """
     scenario, result = fly(name, latency=0.1, loss=0.2, seed=1)
     assert pairwise_distance(result).min() >= scenario.safe_distance
     counts = result.datalink
-    assert counts['dropped_by_reason']['lost'] > 0
-    assert counts['sent'] >= counts['delivered'] + counts['dropped_by_reason']['lost']
+    sent, lost = counts['sent'], counts['dropped_by_reason']['lost']
+    assert abs(lost / sent - 0.2) < 4.0 * math.sqrt(0.2 * 0.8 / sent), counts
+    assert counts['dropped'] == sum(counts['dropped_by_reason'].values())
+    in_flight = sent - counts['delivered'] - counts['dropped']
+    links = len(result.ids) * (len(result.ids) - 1)
+    assert 0 <= in_flight <= links * math.ceil(0.1 * ALGORITHM.prediction_rate_hz), counts
 
 
 def test_non_cooperative_intruder_is_avoided_alone():
