@@ -122,6 +122,10 @@ def delete_key(*keys):
     (delete_key('maneuvers', 7, 'load_factor'),
      'maneuvers[7].load_factor: required key is missing'),
     (set_key('maneuvers', 0, 'bank', value=5), 'maneuvers[0].bank: unknown key'),
+    (set_key('strategy', value='voodoo'), "strategy: unknown strategy 'voodoo'; known: paper"),
+    (set_key('strategies', value={'voodoo': {}}), 'strategies.voodoo: unknown strategy'),
+    (set_key('strategies', value={'paper': {'speed': 1}}),
+     'strategies.paper.speed: unknown parameter'),
 ])
 def test_bad_config_is_rejected_with_a_named_field(tmp_path, change, expected):
     """Each variant has exactly one problem, naming the file and the field."""
@@ -167,3 +171,34 @@ def test_missing_config_file(tmp_path):
     with pytest.raises(ConfigError) as caught:
         load_algorithm_config(path)
     assert caught.value.problems == [f'{path}: top level: cannot read: No such file or directory']
+
+
+def test_the_strategy_defaults_to_the_paper_and_its_parameters_are_declared():
+    """strategy: paper in the shipped file; every tunable field carries type, range, text."""
+    from fwca_core.parameters import parameter_specs
+    config = load_algorithm_config()
+    assert config.strategy == 'paper' and 'paper' in config.strategy_parameters
+    specs = {spec.name: spec for spec in parameter_specs(config)}
+    assert specs['prediction_points'].type is int and specs['prediction_points'].low == 2
+    assert specs['ud_a'].type is float and specs['ud_a'].default == pytest.approx(0.425)
+    assert all(spec.description and spec.read_only for spec in specs.values())
+    assert 'maneuvers' not in specs and 'source' not in specs
+
+
+def test_strategy_parameters_are_checked_by_their_dataclass():
+    """parameters_from applies a mapping to a parameter dataclass, refusing bad values."""
+    from dataclasses import dataclass, field
+
+    from fwca_core.parameters import parameter, parameters_from
+
+    @dataclass(frozen=True)
+    class Tuning:
+        gain: float = field(default=1.0, metadata=parameter('a gain', low=0.0, high=2.0))
+        steps: int = field(default=3, metadata=parameter('a count', low=1))
+
+    assert parameters_from(Tuning(), {'gain': 2, 'steps': 4}, 'x') == Tuning(2.0, 4)
+    with pytest.raises(ConfigError) as caught:
+        parameters_from(Tuning(), {'gain': 3.0, 'steps': 1.5, 'other': 0}, 'strategies.t')
+    assert caught.value.problems == ['strategies.t.gain: must be <= 2, got 3',
+                                     'strategies.t.steps: must be an integer, got 1.5',
+                                     'strategies.t.other: unknown parameter; known: gain, steps']
