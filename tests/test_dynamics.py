@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 from fwca_core import dynamics as dyn
 from fwca_core import flight
 from fwca_core.airframe import load_airframe
-from fwca_core.atmosphere import air_density, GRAVITY
+from fwca_core.atmosphere import air_density, GRAVITY, log_density_ratio, SEA_LEVEL_DENSITY
 
 ROOT = Path(__file__).resolve().parents[1]
 AIRFRAME = load_airframe(ROOT / 'config' / 'airframes' / 'paper_uav.yaml')
@@ -312,6 +312,20 @@ def test_drag_polar_and_thrust_limit_in_a_five_g_pull():
     assert pull.outputs[full, dyn.Y_THRUST].max() == pytest.approx(18.97e3, rel=0.005)
     assert np.all(pull.outputs[:, dyn.Y_THRUST] <= AIRFRAME.static_thrust
                   * (air_density(pull.altitude) / air_density(0.0)) + 1e-9)
+
+
+def test_the_atmosphere_has_one_law_in_its_two_forms():
+    """The kernels' ln(rho / rho0) and air_density are one law, clamped to 0-11 km alike.
+
+    air_density takes each array element through the scalar formula: the same bits.
+    """
+    altitudes = np.array([-50.0, 0.0, 1.5, 3248.0, 10999.0, 11000.0, 12000.0])
+    for h in altitudes:
+        assert SEA_LEVEL_DENSITY * math.exp(log_density_ratio(h)) == pytest.approx(
+            air_density(h), rel=1e-15)
+    assert air_density(altitudes).tolist() == [air_density(float(h)) for h in altitudes]
+    assert air_density(-50.0) == SEA_LEVEL_DENSITY
+    assert air_density(12000.0) == air_density(11000.0) == pytest.approx(0.3639, abs=1e-4)
 
 
 # ---------------------------------------------------------------- 5. trimmed flight holds

@@ -1,4 +1,8 @@
-"""International Standard Atmosphere, troposphere (below 11 km)."""
+"""International Standard Atmosphere, troposphere (below 11 km): the one home of its formulas."""
+
+import math
+
+import numpy as np
 
 GRAVITY = 9.80665  # m/s^2, standard gravity
 SEA_LEVEL_DENSITY = 1.225  # kg/m^3
@@ -10,6 +14,25 @@ TROPOPAUSE_ALTITUDE = 11000.0  # m
 # rho / rho0 = (T / T0) ** (g / (L R) - 1) in the troposphere.
 _DENSITY_EXPONENT = GRAVITY / (LAPSE_RATE * GAS_CONSTANT_AIR) - 1.0
 
+# The formulas below are plain Python, so that loading a file costs no numba import; dynamics
+# compiles this same text into its kernels (register_jitable there).
+
+
+def temperature_ratio(altitude_m):
+    """Return T / T0 of the ISA troposphere at an altitude, m (float), clamped to 0-11 km."""
+    clamped = min(max(altitude_m, 0.0), TROPOPAUSE_ALTITUDE)
+    return 1.0 - LAPSE_RATE * clamped / SEA_LEVEL_TEMPERATURE
+
+
+def log_density_ratio(altitude_m):
+    """Return ln(rho / rho0) at an altitude in metres (float): the kernels' form of the density.
+
+    The dynamics exponentiate it twice (density, and the thrust lapse rho^k), so they take the
+    logarithm once; air_density's power gives other last bits, which the stall speed, and
+    through it the campaigns' drawn airspeeds, depend on.
+    """
+    return _DENSITY_EXPONENT * math.log(temperature_ratio(altitude_m))
+
 
 def air_density(altitude_m):
     """Return ISA air density in kg/m^3 at a geometric altitude in metres (float or array).
@@ -17,16 +40,12 @@ def air_density(altitude_m):
     Altitudes are clamped to [0, 11000] m: the model is the troposphere only.
     """
     try:
-        clamped = min(max(altitude_m, 0.0), TROPOPAUSE_ALTITUDE)
-    except (TypeError, ValueError):
-        import numpy as np
-
-        clamped = np.clip(altitude_m, 0.0, TROPOPAUSE_ALTITUDE)
-    temperature_ratio = 1.0 - LAPSE_RATE * clamped / SEA_LEVEL_TEMPERATURE
-    return SEA_LEVEL_DENSITY * temperature_ratio ** _DENSITY_EXPONENT
+        ratio = temperature_ratio(altitude_m)
+    except (TypeError, ValueError):  # an array: element by element, the same arithmetic
+        ratio = np.vectorize(temperature_ratio, otypes=[float])(altitude_m)
+    return SEA_LEVEL_DENSITY * ratio ** _DENSITY_EXPONENT
 
 
 def density_ratio(altitude_m):
     """Return rho / rho0 at an altitude in metres."""
     return air_density(altitude_m) / SEA_LEVEL_DENSITY
-

@@ -20,6 +20,7 @@ once; it is compiled with numba, because numpy's per-call overhead would dominat
 import math
 
 import numba
+from numba.extending import register_jitable
 import numpy as np
 
 from .airframe import (
@@ -61,13 +62,7 @@ from .airframe import (
     P_WING_AREA,
     P_WING_SPAN,
 )
-from .atmosphere import (
-    _DENSITY_EXPONENT,
-    GRAVITY,
-    LAPSE_RATE,
-    SEA_LEVEL_DENSITY,
-    SEA_LEVEL_TEMPERATURE,
-)
+from .atmosphere import GRAVITY, log_density_ratio, SEA_LEVEL_DENSITY, temperature_ratio
 
 # --- state vector x (per aircraft) ---
 X_NORTH, X_EAST, X_DOWN = 0, 1, 2          # position, NED, m
@@ -123,11 +118,11 @@ HOLD_LOAD_LIMITS = (-1.0, 3.0)  # g: what the hold mode may ask for
 MIN_AIRSPEED = 1.0       # m/s: keeps the aerodynamic angles defined in a tail slide
 
 
-@numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
-def _log_density_ratio(altitude_m):
-    """Return ln(rho / rho0) (ISA troposphere): density and thrust lapse both exponentiate it."""
-    clamped = min(max(altitude_m, 0.0), 11000.0)
-    return _DENSITY_EXPONENT * math.log(1.0 - LAPSE_RATE * clamped / SEA_LEVEL_TEMPERATURE)
+# Formulas written once as plain Python, which Python callers run as they are and the kernels
+# compile: inline='always' puts them into a kernel's own code (numba IR), under its flags.
+# atmosphere.py imports no numba (loading a file should not cost it), so they are registered here.
+for _formula in (temperature_ratio, log_density_ratio):
+    register_jitable(inline='always')(_formula)
 
 
 @numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
@@ -198,8 +193,8 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     if hold or with_outputs:
         flight_path = math.asin(sin_flight_path)
     altitude = -x[X_DOWN]
-    log_density_ratio = _log_density_ratio(altitude)
-    rho = SEA_LEVEL_DENSITY * math.exp(log_density_ratio)
+    log_sigma = log_density_ratio(altitude)
+    rho = SEA_LEVEL_DENSITY * math.exp(log_sigma)
     qbar = 0.5 * rho * airspeed * airspeed
     qbar_s = max(qbar * area, 1e-6)
     rate_scale_lon = chord / (2.0 * airspeed)
@@ -241,7 +236,7 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     throttle_raw = x[X_THROTTLE_INTEGRAL] + K_SPEED * speed_error
     throttle = _clip(throttle_raw, 0.0, 1.0)
     thrust = throttle * prm[P_STATIC_THRUST] \
-        * math.exp(prm[P_THRUST_LAPSE_EXPONENT] * log_density_ratio)
+        * math.exp(prm[P_THRUST_LAPSE_EXPONENT] * log_sigma)
 
     # Pitch: invert the lift curve for the alpha that gives the load factor (+ integrator bias).
     cl_plain = (load_cmd + x[X_PITCH_BIAS]) * weight / qbar_s
