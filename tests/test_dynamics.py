@@ -617,6 +617,34 @@ def test_truth_enu_converts_body_rates_and_a_banked_attitude():
     np.testing.assert_allclose(left, [0.0, math.cos(math.radians(30.0)), 0.5], atol=1e-12)
 
 
+def test_one_body_to_ned_rotation_for_kernels_agents_and_truth():
+    """rotation_ned_from_frd, as Python runs it (own_kinematics) and as the kernels compile it.
+
+    The kernels' position derivative and bank, the agents' own velocity and bank and the truth's
+    scipy rotation agree; the compiled ones to rounding (fastmath may fuse), the rest exactly.
+    """
+    from fwca_core.agent import own_kinematics
+    rng = np.random.default_rng(5)
+    states = np.repeat(trimmed()[0][None], 32, axis=0)
+    states[:, dyn.X_U:dyn.X_W + 1] = rng.normal(0.0, 40.0, (32, 3))
+    quaternions = rng.normal(0.0, 1.0, (32, 4))
+    states[:, dyn.X_Q0:dyn.X_Q3 + 1] = quaternions / np.linalg.norm(quaternions, axis=1)[:, None]
+    commands = np.repeat(trimmed()[1][None], 32, axis=0)
+    params = np.repeat(PRM[None], 32, axis=0)
+    d = dyn.derivatives(states, commands, params)
+    out = dyn.outputs(states, commands, params)
+    _, truth_velocity, _, _ = flight.truth_enu(states)
+    for i, state in enumerate(states):
+        rotation = dyn.rotation_ned_from_frd(*state[dyn.X_Q0:dyn.X_Q3 + 1].tolist())
+        ned = dyn.ned_from_frd(rotation, *state[dyn.X_U:dyn.X_W + 1].tolist())
+        _, velocity, bank, _ = own_kinematics(state)
+        assert velocity.tolist() == [ned[1], ned[0], -ned[2]]
+        assert bank == dyn.bank_of(rotation)
+        np.testing.assert_allclose(d[i, dyn.X_NORTH:dyn.X_DOWN + 1], ned, rtol=0, atol=1e-12)
+        assert out[i, dyn.Y_BANK] == pytest.approx(bank, abs=1e-12)
+        np.testing.assert_allclose(velocity, truth_velocity[i], rtol=0, atol=1e-12)
+
+
 # ---------------------------------------------------------------- 10. batch integration
 
 def test_batch_integration_equals_one_by_one():

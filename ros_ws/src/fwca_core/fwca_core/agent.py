@@ -20,7 +20,6 @@ never flip-flopping, and every aircraft decides the same way from the same data.
 """
 
 from dataclasses import dataclass
-import math
 
 import numpy as np
 
@@ -504,16 +503,7 @@ def _rounded(ranges):
 def own_kinematics(state):
     """Return (position m, velocity m/s, bank rad, altitude m) ENU of a dynamics state row."""
     values = state.tolist()  # plain floats: numpy scalars cost more than the arithmetic
-    q0, q1, q2, q3 = values[dyn.X_Q0:dyn.X_Q3 + 1]
-    u, v, w = values[dyn.X_U:dyn.X_W + 1]
-    # body FRD -> NED rotation applied to the body velocity (no scipy: called every 0.1 s by
-    # every agent)
-    north = (1 - 2 * (q2 * q2 + q3 * q3)) * u + 2 * (q1 * q2 - q0 * q3) * v \
-        + 2 * (q1 * q3 + q0 * q2) * w
-    east = 2 * (q1 * q2 + q0 * q3) * u + (1 - 2 * (q1 * q1 + q3 * q3)) * v \
-        + 2 * (q2 * q3 - q0 * q1) * w
-    down = 2 * (q1 * q3 - q0 * q2) * u + 2 * (q2 * q3 + q0 * q1) * v \
-        + (1 - 2 * (q1 * q1 + q2 * q2)) * w
+    rotation = dyn.rotation_ned_from_frd(*values[dyn.X_Q0:dyn.X_Q3 + 1])
+    north, east, down = dyn.ned_from_frd(rotation, *values[dyn.X_U:dyn.X_W + 1])
     position = np.array([values[dyn.X_EAST], values[dyn.X_NORTH], -values[dyn.X_DOWN]])
-    bank = math.atan2(2.0 * (q2 * q3 + q0 * q1), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
-    return position, np.array([east, north, -down]), bank, float(position[2])
+    return position, np.array([east, north, -down]), dyn.bank_of(rotation), float(position[2])

@@ -125,6 +125,33 @@ for _formula in (temperature_ratio, log_density_ratio):
     register_jitable(inline='always')(_formula)
 
 
+@register_jitable(inline='always')
+def rotation_ned_from_frd(q0, q1, q2, q3):
+    """Return the rotation matrix body FRD -> NED of a scalar-first quaternion, row-major.
+
+    The 9-tuple (r11, r12, r13, r21, ..., r33) of floats; the quaternion is not normalised
+    (RK4's inner stages see one a little off unit length). Every body-to-NED rotation of a
+    dynamics state is this one: the kernels, the agents' own kinematics.
+    """
+    return (1.0 - 2.0 * (q2 * q2 + q3 * q3), 2.0 * (q1 * q2 - q0 * q3), 2.0 * (q1 * q3 + q0 * q2),
+            2.0 * (q1 * q2 + q0 * q3), 1.0 - 2.0 * (q1 * q1 + q3 * q3), 2.0 * (q2 * q3 - q0 * q1),
+            2.0 * (q1 * q3 - q0 * q2), 2.0 * (q2 * q3 + q0 * q1), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
+
+
+@register_jitable(inline='always')
+def ned_from_frd(rotation, u, v, w):
+    """Return (north, east, down) of a body FRD vector (u, v, w) by rotation_ned_from_frd."""
+    r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation
+    return (r11 * u + r12 * v + r13 * w, r21 * u + r22 * v + r23 * w,
+            r31 * u + r32 * v + r33 * w)
+
+
+@register_jitable(inline='always')
+def bank_of(rotation):
+    """Return the Euler bank angle, rad, of a rotation_ned_from_frd matrix."""
+    return math.atan2(rotation[7], rotation[8])
+
+
 @numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
 def _clip(value, low, high):
     return min(max(value, low), high)
@@ -157,20 +184,12 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     hold = mode == MODE_HOLD
 
     q0, q1, q2, q3 = x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
-    # rotation matrix body -> NED
-    r11 = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
-    r12 = 2.0 * (q1 * q2 - q0 * q3)
-    r13 = 2.0 * (q1 * q3 + q0 * q2)
-    r21 = 2.0 * (q1 * q2 + q0 * q3)
-    r22 = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
-    r23 = 2.0 * (q2 * q3 - q0 * q1)
-    r31 = 2.0 * (q1 * q3 - q0 * q2)
-    r32 = 2.0 * (q2 * q3 + q0 * q1)
-    r33 = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+    rotation = rotation_ned_from_frd(q0, q1, q2, q3)
+    r11, _, _, r21, _, _, r31, r32, r33 = rotation
     bank = 0.0
     heading = 0.0
     if hold or with_outputs:
-        bank = math.atan2(r32, r33)
+        bank = bank_of(rotation)
         heading = math.atan2(r21, r11)  # (-pi, pi]: only ever used wrapped, or in the outputs
 
     bu, bv, bw = x[X_U], x[X_V], x[X_W]
@@ -184,9 +203,7 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     else:  # purely sideways: alpha is atan2's signed zero or pi
         cos_alpha, sin_alpha = math.cos(alpha), math.sin(alpha)
     beta = math.asin(_clip(bv / airspeed, -1.0, 1.0))
-    v_north = r11 * bu + r12 * bv + r13 * bw
-    v_east = r21 * bu + r22 * bv + r23 * bw
-    v_down = r31 * bu + r32 * bv + r33 * bw
+    v_north, v_east, v_down = ned_from_frd(rotation, bu, bv, bw)
     sin_flight_path = _clip(-v_down / airspeed, -1.0, 1.0)
     cos_flight_path = math.sqrt(1.0 - sin_flight_path * sin_flight_path)
     flight_path = 0.0

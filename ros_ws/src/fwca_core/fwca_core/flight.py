@@ -1,7 +1,9 @@
 """Between the dynamics and the world: trim, commands, and frame conversions (NED/FRD <-> ENU/FLU).
 
 Scenario files and ROS topics speak ENU (x east, y north, z up) and FLU body axes; the dynamics
-speak NED and FRD. Every conversion between them is here.
+speak NED and FRD. Every conversion between them is here but one: the body FRD -> NED rotation of
+a state's quaternion, which the compiled kernels need too, is dynamics.rotation_ned_from_frd
+(with ned_from_frd and bank_of), plain Python that the kernels compile.
 """
 
 from dataclasses import dataclass
@@ -76,6 +78,8 @@ def truth_enu(states):
     :param states: (N, STATE_SIZE) dynamics states
     """
     quat_ned = states[:, dyn.X_Q0:dyn.X_Q3 + 1]
+    # scipy, not dynamics.ned_from_frd: it normalises the quaternion first, and the recorded
+    # truth (and, through a threshold met at t = 0, eight_aircraft's decisions) keeps its bits.
     rotation_ned_frd = Rotation.from_quat(quat_ned[:, [1, 2, 3, 0]])
     velocity_body = states[:, dyn.X_U:dyn.X_W + 1]
     velocity_ned = rotation_ned_frd.apply(velocity_body)
