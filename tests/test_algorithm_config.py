@@ -3,6 +3,7 @@
 import dataclasses
 import math
 
+import numpy as np
 import pytest
 import yaml
 
@@ -14,6 +15,7 @@ from fwca_core.algorithm_config import (
     load_algorithm_config,
     ManeuverStyle,
 )
+from fwca_core.prediction import uncertainty_radius
 
 SHIPPED = paths.config_dir() / 'algorithm.yaml'
 TABLE_1 = {  # paper Table 1: id -> (bank increment deg, load factor g or None = held)
@@ -35,6 +37,8 @@ def test_shipped_config_loads_with_the_papers_values():
     assert config.prediction_step_s == pytest.approx(0.1)
     assert (config.ud_a, config.ud_b) == (0.425, 1.19)
     assert config.uncertainty_radius(5.0) == pytest.approx(0.425 * 25 + 1.19 * 5)
+    dt = np.linspace(0.0, 5.0, 51)  # eq. 11 has one home, which evaluation compiles too
+    assert np.array_equal(config.uncertainty_radius(dt), uncertainty_radius(dt, 0.425, 1.19))
     assert config.dsd_m == 19.2
     assert config.max_participants == 3
     assert (config.integration_step_s, config.truth_rate_hz) == (0.01, 50.0)

@@ -108,7 +108,8 @@ class AlgorithmConfig:
 
     def uncertainty_radius(self, dt_s):
         """Return UD(dt) = a dt^2 + b dt in m for a look-ahead time in s (float or array)."""
-        return self.ud_a * dt_s ** 2 + self.ud_b * dt_s
+        from .prediction import uncertainty_radius  # here: loading a file needs no numba
+        return uncertainty_radius(dt_s, self.ud_a, self.ud_b)
 
 
 def default_algorithm_config_path():

@@ -16,7 +16,12 @@ import itertools
 import math
 
 import numba
+from numba.extending import register_jitable
 import numpy as np
+
+from .prediction import uncertainty_radius
+
+register_jitable(inline='always')(uncertainty_radius)  # eq. 11, compiled from prediction's text
 
 
 @dataclass
@@ -103,7 +108,7 @@ def _pad_kernel(positions_i, t0_i, positions_j, t0_j, times, ud_a, ud_b, step):
     for k in range(times.shape[0]):
         t = times[k]
         dt_i, dt_j = t - t0_i, t - t0_j
-        radii = ud_a * dt_i * dt_i + ud_b * dt_i + ud_a * dt_j * dt_j + ud_b * dt_j
+        radii = uncertainty_radius(dt_i, ud_a, ud_b) + uncertainty_radius(dt_j, ud_a, ud_b)
         for m in range(count_i):
             _sample(positions_i, m, t, t0_i, step, at_i[m])
         for n in range(count_j):

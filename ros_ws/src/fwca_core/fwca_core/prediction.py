@@ -22,8 +22,11 @@ RECOVERY = 'recovery'  # back to the original heading and altitude
 
 
 def uncertainty_radius(dt, a, b):
-    """Return the cone radius UD(dt) = a dt^2 + b dt, m (eq. 11); dt in s, a m/s^2, b m/s."""
-    dt = np.asarray(dt, dtype=float)
+    """Return the cone radius UD(dt) = a dt^2 + b dt, m (eq. 11); dt in s, a m/s^2, b m/s.
+
+    The one home of eq. 11: dt a float or an array; plain Python that evaluation's kernels
+    compile too.
+    """
     return a * dt * dt + b * dt
 
 

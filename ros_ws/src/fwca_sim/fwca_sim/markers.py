@@ -16,6 +16,8 @@ import numpy as np
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from fwca_core.prediction import uncertainty_radius
+
 CONE_EVERY = 5  # one cone cross-section sphere every 5 predicted points (0.5 s)
 LIFETIME = Duration(sec=0, nanosec=500_000_000)  # a viewer drops cones older than this
 PREFERRED = ColorRGBA(r=0.1, g=0.8, b=0.2, a=0.9)
@@ -50,7 +52,7 @@ def agent_markers(agent, position, safe_distance, stamp):
     step = agent.step
     algorithm = agent.algorithm
     dt = step * np.arange(1, algorithm.prediction_points + 1)
-    radii = algorithm.ud_a * dt * dt + algorithm.ud_b * dt
+    radii = uncertainty_radius(dt, algorithm.ud_a, algorithm.ud_b)
     for k, maneuver in enumerate(agent.trajectory_maneuvers):
         color = ACTIVE if maneuver == agent.active else (
             PREFERRED if maneuver == agent.preferred else OTHER)
