@@ -1,4 +1,4 @@
-"""The datalink channel model: pure-function draws, their statistics, the Inbox."""
+"""The datalink channel model: pure-function draws (draws.py), their statistics, the Inbox."""
 
 import math
 import os
@@ -11,15 +11,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from fwca_core.datalink import (
-    ChannelConfig,
-    DatalinkChannel,
-    DROP_REASONS,
-    Inbox,
-    stable_id_key,
-    uniforms,
-)
+from fwca_core.datalink import ChannelConfig, DatalinkChannel, DROP_REASONS, Inbox
+from fwca_core.draws import normals, scalar_normal, scalar_uniform, stable_id_key, uniforms
 from fwca_core.scenario import DatalinkConfig
+from fwca_core.surveillance import surveillance_positions
 
 IDS = ['uav1', 'uav2', 'uav3', 'intruder_7']
 N_DRAWS = 200_000
@@ -35,7 +30,7 @@ def test_stable_id_key_is_pinned_and_independent_of_hash_seed():
     """The key is a fixed value: the same in every process, whatever PYTHONHASHSEED is."""
     assert stable_id_key('uav1') == 3630174372156199797
     assert stable_id_key('intruder_7') == 2811983019747149542
-    code = 'from fwca_core.datalink import stable_id_key; print(stable_id_key("uav1"))'
+    code = 'from fwca_core.draws import stable_id_key; print(stable_id_key("uav1"))'
     core = str(Path(__file__).resolve().parents[1] / 'ros_ws/src/fwca_core')
     for hash_seed in ('1', '2'):
         env = dict(os.environ, PYTHONHASHSEED=hash_seed, PYTHONPATH=core)
@@ -102,6 +97,35 @@ def test_uniforms_are_uniform_and_in_range():
     assert abs(np.mean(u) - 0.5) < 4 * math.sqrt(1 / 12 / N_DRAWS)
     correlation = np.corrcoef(u, draws(N_DRAWS, stream=1))[0, 1]
     assert abs(correlation) < 4 / math.sqrt(N_DRAWS)
+
+
+def test_normals_are_box_muller_of_two_streams_alike_in_arrays_and_scalars():
+    """normals() is Box-Muller of uniforms() of its two streams; the scalar forms draw the same."""
+    keys = np.array([stable_id_key(i) for i in IDS], dtype=np.uint64)
+    sequence = np.arange(500, dtype=np.uint64)[:, None]
+    z = normals(8, keys[None, :], 7, sequence, streams=(1, 2))
+    radius, angle = uniforms(8, keys[None, :], 7, sequence, 1), uniforms(8, keys[None, :], 7,
+                                                                     sequence, 2)
+    assert np.array_equal(z, np.sqrt(-2.0 * np.log1p(-radius)) * np.cos(2.0 * math.pi * angle))
+    for k, q in [(0, 0), (3, 17), (1, 499)]:
+        words = (int(keys[k]), 7, q)
+        assert scalar_uniform(8, words, 1) == radius[q, k]
+        assert scalar_normal(8, words, (1, 2)) == z[q, k]
+    assert abs(z.mean()) < 4 / math.sqrt(z.size) and abs(z.std() - 1.0) < 0.05
+
+
+def test_surveillance_noise_is_one_shared_draw_per_aircraft_tick_and_axis():
+    """The same (seed, tick) gives every observer the same picture; noise 0 is the truth."""
+    truth = np.zeros((len(IDS), 3))
+    assert surveillance_positions(truth, IDS, 5, 10, 0.0) is truth
+    seen = surveillance_positions(truth, IDS, 5, 10, 3.0)
+    assert np.array_equal(seen, surveillance_positions(truth, IDS, 5, 10, 3.0))
+    assert not np.array_equal(seen, surveillance_positions(truth, IDS, 5, 11, 3.0))
+    assert not np.array_equal(seen, surveillance_positions(truth, IDS, 6, 10, 3.0))
+    key = stable_id_key(IDS[2])
+    assert seen[2, 1] == 3.0 * scalar_normal(5, (key, 1, 10), (3, 4))
+    reports = np.array([surveillance_positions(truth, IDS, 5, t, 3.0) for t in range(2000)])
+    assert abs(reports.std() - 3.0) < 0.1
 
 
 def test_loss_fraction_and_delay_statistics():

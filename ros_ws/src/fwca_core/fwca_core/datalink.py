@@ -1,109 +1,31 @@
 """The datalink channel model shared by the in-process engine and the ROS 2 graph.
 
 Every delivery decision for one (sender, receiver, sequence) is a pure function of
-(seed, sender id, receiver id, sequence): a counter-based generator hashes those numbers, so
-the draws do not depend on the order in which messages are processed nor on any generator
-state, and separate processes (one per aircraft in the ROS graph) make exactly the same draws.
+(seed, sender id, receiver id, sequence): draws.py's counter-based generator hashes those
+numbers, so the draws do not depend on the order in which messages are processed nor on any
+generator state, and separate processes (one per aircraft in the ROS graph) make exactly the
+same draws.
 
 Pure Python + numpy; no ROS import. Times are s (simulated time), probabilities in [0, 1].
 """
 
 from dataclasses import dataclass
-import functools
-import hashlib
 import math
 
 import numpy as np
 
-MASK64 = (1 << 64) - 1
-# splitmix64 (Steele, Lea & Flood 2014; Vigna's public-domain reference): the Weyl increment is
-# 2**64 / golden ratio, odd, so successive counters visit every 64-bit value; the two multipliers
-# and shifts 30/27/31 are Stafford's 'Mix13' finalizer, which passes avalanche tests (each input
-# bit flips each output bit with probability ~1/2).
-GOLDEN_GAMMA = np.uint64(0x9E3779B97F4A7C15)
-MIX_MULTIPLIER_1 = np.uint64(0xBF58476D1CE4E5B9)
-MIX_MULTIPLIER_2 = np.uint64(0x94D049BB133111EB)
-_SHIFT_30, _SHIFT_27, _SHIFT_31, _SHIFT_11 = (np.uint64(s) for s in (30, 27, 31, 11))
-UNIT_53 = 2.0 ** -53  # a 53-bit integer times this is a double in [0, 1), exactly
+from .draws import normals, scalar_normal, scalar_uniform, stable_id_key, uniforms
 
 # Independent streams of draws for one message: one uniform each.
 STREAM_LOSS = 0
 STREAM_DELAY_RADIUS = 1  # Box-Muller: the two uniforms of one standard normal
 STREAM_DELAY_ANGLE = 2
+DELAY_STREAMS = (STREAM_DELAY_RADIUS, STREAM_DELAY_ANGLE)
 
 TIME_TOLERANCE = 1e-9  # s: float rounding of stamp + delay must not cost a whole step
 
 DROP_REASONS = ('unknown_sender', 'stale', 'future', 'duplicate', 'out_of_order', 'malformed',
                 'oversized')
-
-
-@functools.lru_cache(maxsize=4096)
-def stable_id_key(aircraft_id: str) -> int:
-    """Return a stable 64-bit key of an aircraft id, the same in every process and run.
-
-    BLAKE2b with an 8-byte digest, read little-endian; Python's hash() is salted per process
-    and would make the ROS agents disagree.
-    """
-    digest = hashlib.blake2b(str(aircraft_id).encode('utf-8'), digest_size=8).digest()
-    return int.from_bytes(digest, 'little')
-
-
-def _as_u64(values):
-    """Return `values` as a uint64 array of at least one dimension (ints only, non-negative)."""
-    if isinstance(values, (int, np.integer)):
-        if int(values) < 0:
-            raise ValueError(f'expected a non-negative integer, got {values}')
-        return np.atleast_1d(np.asarray(int(values) & MASK64, dtype=np.uint64))
-    array = np.atleast_1d(np.asarray(values))
-    if array.dtype == object:
-        array = np.array([int(v) for v in array.ravel()], dtype=np.uint64).reshape(array.shape)
-    if array.dtype.kind not in 'iu':
-        raise TypeError(f'expected integers, got dtype {array.dtype}')
-    if array.dtype.kind == 'i' and array.size and array.min() < 0:
-        raise ValueError('expected non-negative integers')
-    return array.astype(np.uint64)
-
-
-def _mix(z):
-    """Apply the splitmix64 finalizer to a uint64 array (wrapping arithmetic)."""
-    z = (z ^ (z >> _SHIFT_30)) * MIX_MULTIPLIER_1
-    z = (z ^ (z >> _SHIFT_27)) * MIX_MULTIPLIER_2
-    return z ^ (z >> _SHIFT_31)
-
-
-def uniforms(seed, sender_key, receiver_key, sequence, stream=0):
-    """Return uniform floats in [0, 1) with 53 random bits, one per (sender, receiver, sequence).
-
-    A counter-based generator: the seed and then each word (sender key, receiver key, sequence,
-    stream) is absorbed in turn as h = mix((h ^ word) + gamma), so swapping sender and receiver
-    gives different draws. Inputs are ints or integer arrays (broadcast together); the result
-    has the broadcast shape (0-d for all-scalar inputs).
-    """
-    words = np.broadcast_arrays(*(
-        _as_u64(w) for w in (sender_key, receiver_key, sequence, stream)))
-    shape = np.broadcast_shapes(*(np.shape(w) for w in (sender_key, receiver_key, sequence,
-                                                         stream)))
-    with np.errstate(over='ignore'):
-        h = _mix(np.full(words[0].shape, int(seed) & MASK64, dtype=np.uint64) + GOLDEN_GAMMA)
-        for word in words:
-            h = _mix((h ^ word) + GOLDEN_GAMMA)
-    # The top 53 bits: exactly representable as a double, so the result is < 1.
-    return ((h >> _SHIFT_11).astype(np.float64) * UNIT_53).reshape(shape)
-
-
-def _scalar_mix(z):
-    z = ((z ^ (z >> 30)) * int(MIX_MULTIPLIER_1)) & MASK64
-    z = ((z ^ (z >> 27)) * int(MIX_MULTIPLIER_2)) & MASK64
-    return z ^ (z >> 31)
-
-
-def _scalar_uniform(seed, words, stream):
-    """Return uniforms() of one (sender, receiver, sequence) with Python ints."""
-    gamma = int(GOLDEN_GAMMA)
-    h = _scalar_mix(((int(seed) & MASK64) + gamma) & MASK64)
-    for word in (*words, stream):
-        h = _scalar_mix(((h ^ (int(word) & MASK64)) + gamma) & MASK64)
-    return (h >> 11) * float(UNIT_53)
 
 
 @dataclass(frozen=True)
@@ -179,9 +101,7 @@ class DatalinkChannel:
         cfg = self.config
         args = (cfg.seed, sender_keys, receiver_keys, sequences)
         delivered = uniforms(*args, stream=STREAM_LOSS) >= cfg.loss  # P(u < loss) = loss
-        # Box-Muller: 1 - u is in (0, 1], so the logarithm is finite.
-        radius = np.sqrt(-2.0 * np.log1p(-uniforms(*args, stream=STREAM_DELAY_RADIUS)))
-        normal = radius * np.cos(2.0 * math.pi * uniforms(*args, stream=STREAM_DELAY_ANGLE))
+        normal = normals(*args, streams=DELAY_STREAMS)
         delay = np.maximum(cfg.latency + cfg.jitter * normal, 0.0)
         return delivered, delay
 
@@ -193,10 +113,8 @@ class DatalinkChannel:
         """
         cfg = self.config
         words = (_key(sender), _key(receiver), int(sequence))
-        loss_u = _scalar_uniform(cfg.seed, words, STREAM_LOSS)
-        radius_u = _scalar_uniform(cfg.seed, words, STREAM_DELAY_RADIUS)
-        angle_u = _scalar_uniform(cfg.seed, words, STREAM_DELAY_ANGLE)
-        normal = math.sqrt(-2.0 * math.log1p(-radius_u)) * math.cos(2.0 * math.pi * angle_u)
+        loss_u = scalar_uniform(cfg.seed, words, STREAM_LOSS)
+        normal = scalar_normal(cfg.seed, words, DELAY_STREAMS)
         return Delivery(loss_u >= cfg.loss, max(cfg.latency + cfg.jitter * normal, 0.0))
 
 

@@ -9,7 +9,8 @@ import math
 
 import numpy as np
 
-from .datalink import stable_id_key, TIME_TOLERANCE, uniforms
+from .datalink import TIME_TOLERANCE
+from .surveillance import surveillance_positions  # noqa: F401 - moved: see surveillance.py
 
 MODULES = ('threat_management', 'generation', 'prediction', 'evaluation', 'activation')
 
@@ -58,19 +59,3 @@ class Schedule:
         sent_tick = np.ceil((stamps - TIME_TOLERANCE) / self.step - 1e-9)
         return np.maximum(np.maximum(due_tick, sent_tick + 1), 0).astype(np.int64)
 
-
-def surveillance_positions(positions, ids, seed, tick, noise_m):
-    """Return what surveillance reports of every aircraft's position: truth, maybe noisy.
-
-    The noise is a counter-based draw per (seed, aircraft, tick, axis), the same for every
-    observer and every transport (one shared picture, like a radar track).
-    """
-    if noise_m <= 0.0:
-        return positions
-    keys = np.array([stable_id_key(i) for i in ids], dtype=np.uint64)
-    normals = []
-    for axis in range(3):
-        u1 = uniforms(seed, keys, axis, tick, stream=3)
-        u2 = uniforms(seed, keys, axis, tick, stream=4)
-        normals.append(np.sqrt(-2.0 * np.log1p(-u1)) * np.cos(2.0 * np.pi * u2))
-    return positions + noise_m * np.stack(normals, axis=1)

@@ -1,0 +1,26 @@
+"""Surveillance: what every aircraft is told of the others' positions (radar-like, shared).
+
+The truth, with optional Gaussian position noise drawn from draws.py's counter-based generator
+per (seed, aircraft, axis, tick): the same for every observer and every transport, one shared
+picture like a radar track.
+"""
+
+import numpy as np
+
+from .draws import normals, stable_id_key
+
+NOISE_STREAMS = (3, 4)  # the noise's Box-Muller radius and angle (draws.py lists every stream)
+
+
+def surveillance_positions(positions, ids, seed, tick, noise_m):
+    """Return what surveillance reports of every aircraft's position: truth, maybe noisy.
+
+    :param positions: (N, 3) m ENU, the true positions, in the order of `ids`
+    :param tick: the world step of the report
+    :param noise_m: m, standard deviation of the noise on each axis (0: the truth itself)
+    """
+    if noise_m <= 0.0:
+        return positions
+    keys = np.array([stable_id_key(i) for i in ids], dtype=np.uint64)
+    noise = [normals(seed, keys, axis, tick, streams=NOISE_STREAMS) for axis in range(3)]
+    return positions + noise_m * np.stack(noise, axis=1)
