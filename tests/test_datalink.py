@@ -11,7 +11,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from fwca_core.datalink import ChannelConfig, DatalinkChannel, DROP_REASONS, Inbox
+from fwca_core.datalink import (
+    channel_config_for,
+    ChannelConfig,
+    DatalinkChannel,
+    DROP_REASONS,
+    Inbox,
+)
 from fwca_core.draws import normals, scalar_normal, scalar_uniform, stable_id_key, uniforms
 from fwca_core.scenario import DatalinkConfig
 from fwca_core.surveillance import surveillance_positions
@@ -168,6 +174,27 @@ def test_channel_config_from_datalink_and_validation():
     overridden = ChannelConfig.from_datalink(datalink, max_age=2.0, latency=0.0, loss=0.5)
     assert overridden == ChannelConfig(0.0, 0.01, 0.5, 17, 2.0)
     assert ChannelConfig.from_datalink(None) == ChannelConfig()
+
+
+def test_channel_config_for_a_run_takes_overrides_over_the_scenario_and_the_algorithms_age():
+    """What the engine and the agent node build: None keeps the scenario's, 0 overrides it."""
+    datalink = DatalinkConfig(latency=0.2, jitter=0.01, loss=0.1, seed=17)
+    algorithm = SimpleNamespace(message_max_age_s=0.8)
+    assert channel_config_for(datalink, algorithm) == ChannelConfig(0.2, 0.01, 0.1, 17, 0.8)
+    assert channel_config_for(datalink, algorithm, seed=0, latency=0.0, jitter=0.0,
+                              loss=0.0) == ChannelConfig(0.0, 0.0, 0.0, 0, 0.8)
+    assert channel_config_for(datalink, algorithm, seed=5, loss=0.3) == ChannelConfig(
+        0.2, 0.01, 0.3, 5, 0.8)
+    assert channel_config_for(None, algorithm, jitter=0.02) == ChannelConfig(
+        0.0, 0.02, 0.0, 0, 0.8)
+    # the same configuration as engine.Engine builds for the same options
+    from fwca_core.engine import Engine
+    from fwca_core.paths import config_dir
+    from fwca_core.scenario import load_scenario
+    scenario = load_scenario(config_dir().parent / 'scenarios' / 'head_on.yaml')
+    engine = Engine(scenario, config_dir(), seed=5, latency=0.1, loss=0.2)
+    assert channel_config_for(scenario.datalink, engine.algorithm, seed=5, latency=0.1,
+                              loss=0.2) == engine.channel.config
     for bad in ({'loss': 1.5}, {'loss': -0.1}, {'latency': -1.0}, {'jitter': float('nan')},
                 {'max_age': 0.0}):
         with pytest.raises(ValueError):

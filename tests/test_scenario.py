@@ -15,6 +15,7 @@ from fwca_core.airframe import ConfigError
 from fwca_core.scenario import (
     AircraftSpec,
     DatalinkConfig,
+    dsd_of,
     load_scenario,
     Scenario,
     scenario_from_dict,
@@ -148,6 +149,15 @@ def test_defaults():
     assert a == AircraftSpec(id='A', type='paper_uav', position_enu=(0.0, 0.0, 3248.0),
                              heading_deg=0.0, speed=80.0, climb_rate=0.0, pitch_deg=None,
                              bank_deg=0.0, cooperative=True, events=())
+
+
+def test_the_scenario_dsd_overrides_the_algorithm_default():
+    """dsd_of: the scenario's dsd when it sets one (0 included), else the algorithm's dsd_m."""
+    from fwca_core.algorithm_config import load_algorithm_config
+    algorithm = load_algorithm_config()
+    assert dsd_of(scenario_from_dict(valid(), 'valid.yaml'), algorithm) == algorithm.dsd_m == 19.2
+    assert dsd_of(scenario_from_dict(valid(dsd=10), 'ten.yaml'), algorithm) == 10.0
+    assert dsd_of(scenario_from_dict(valid(dsd=0), 'zero.yaml'), algorithm) == 0.0
 
 
 def test_every_field_is_read():

@@ -54,20 +54,34 @@ class ChannelConfig:
             raise ValueError(f'max_age must be > 0 s, got {self.max_age}')
 
     @classmethod
-    def from_datalink(cls, datalink_config, max_age=1.0, latency=None, loss=None):
+    def from_datalink(cls, datalink_config, max_age=1.0, latency=None, loss=None, seed=None,
+                      jitter=None):
         """Build from a scenario's DatalinkConfig (or None), with command-line overrides.
 
+        The one place where overrides meet the scenario's values (channel_config_for adds the
+        algorithm's max_age). Values are taken as given, not converted.
+
         :param max_age: s, see the class
-        :param latency: s, replaces the scenario's latency when not None
-        :param loss: probability, replaces the scenario's loss when not None
+        :param latency, jitter: s; loss: probability; seed: int. Each replaces the scenario's
+            value when not None.
         """
-        base = datalink_config
-        return cls(
-            latency=float(latency if latency is not None else getattr(base, 'latency', 0.0)),
-            jitter=float(getattr(base, 'jitter', 0.0)),
-            loss=float(loss if loss is not None else getattr(base, 'loss', 0.0)),
-            seed=int(getattr(base, 'seed', 0)),
-            max_age=float(max_age))
+        def pick(override, name, default):
+            return override if override is not None else getattr(datalink_config, name, default)
+
+        return cls(latency=pick(latency, 'latency', 0.0), jitter=pick(jitter, 'jitter', 0.0),
+                   loss=pick(loss, 'loss', 0.0), seed=pick(seed, 'seed', 0), max_age=max_age)
+
+
+def channel_config_for(link, algorithm, seed=None, latency=None, jitter=None, loss=None):
+    """Return a run's ChannelConfig: the scenario's datalink with overrides, the algorithm's age.
+
+    :param link: the scenario's DatalinkConfig (scenario.datalink), or None for the defaults
+    :param algorithm: an AlgorithmConfig; its message_max_age_s (s) becomes max_age
+    :param seed, latency, jitter, loss: the command line's (or node parameters') values; None
+        keeps the scenario's
+    """
+    return ChannelConfig.from_datalink(link, max_age=algorithm.message_max_age_s,
+                                       latency=latency, loss=loss, seed=seed, jitter=jitter)
 
 
 @dataclass(frozen=True)

@@ -70,18 +70,17 @@ def _spans_and_dsd(metadata, ids, config_dir):
     from .algorithm_config import load_algorithm_config
     config_dir = Path(config_dir) if config_dir is not None else paths.config_dir()
     types = {i: DEFAULT_AIRFRAME for i in ids}
-    dsd = None
+    algorithm = load_algorithm_config(config_dir / 'algorithm.yaml')
+    dsd = algorithm.dsd_m
     source = metadata.get('scenario_file')
     if source and Path(source).is_file():
-        from .scenario import load_scenario
+        from .scenario import dsd_of, load_scenario
         try:
             scenario = load_scenario(source, config_dir)
             types.update({spec.id: spec.type for spec in scenario.aircraft})
-            dsd = scenario.dsd
+            dsd = dsd_of(scenario, algorithm)
         except ConfigError:
             pass  # the file changed since the run: fall back on the defaults
-    if dsd is None:
-        dsd = load_algorithm_config(config_dir / 'algorithm.yaml').dsd_m
     spans = {}
     for name in set(types.values()):
         spans[name] = load_airframe(airframe_path(config_dir, name)).wing_span

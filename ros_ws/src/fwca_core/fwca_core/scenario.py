@@ -108,6 +108,14 @@ class Scenario:
         return tuple(spec.id for spec in self.aircraft)
 
 
+def dsd_of(scenario, algorithm):
+    """Return the desired separation distance of a run, m: the scenario's, else the algorithm's.
+
+    :param algorithm: an AlgorithmConfig (its dsd_m is the default)
+    """
+    return scenario.dsd if scenario.dsd is not None else algorithm.dsd_m
+
+
 def load_scenario(path, config_dir=None):
     """Load and validate one scenario file.
 
