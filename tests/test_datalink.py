@@ -1,4 +1,4 @@
-"""The datalink channel model: pure-function draws, their statistics, the Inbox."""
+"""The datalink channel model: pure-function draws (draws.py), their statistics, the Inbox."""
 
 import math
 import os
@@ -12,14 +12,15 @@ import numpy as np
 import pytest
 
 from fwca_core.datalink import (
+    channel_config_for,
     ChannelConfig,
     DatalinkChannel,
     DROP_REASONS,
     Inbox,
-    stable_id_key,
-    uniforms,
 )
+from fwca_core.draws import normals, scalar_normal, scalar_uniform, stable_id_key, uniforms
 from fwca_core.scenario import DatalinkConfig
+from fwca_core.surveillance import surveillance_positions
 
 IDS = ['uav1', 'uav2', 'uav3', 'intruder_7']
 N_DRAWS = 200_000
@@ -35,7 +36,7 @@ def test_stable_id_key_is_pinned_and_independent_of_hash_seed():
     """The key is a fixed value: the same in every process, whatever PYTHONHASHSEED is."""
     assert stable_id_key('uav1') == 3630174372156199797
     assert stable_id_key('intruder_7') == 2811983019747149542
-    code = 'from fwca_core.datalink import stable_id_key; print(stable_id_key("uav1"))'
+    code = 'from fwca_core.draws import stable_id_key; print(stable_id_key("uav1"))'
     core = str(Path(__file__).resolve().parents[1] / 'ros_ws/src/fwca_core')
     for hash_seed in ('1', '2'):
         env = dict(os.environ, PYTHONHASHSEED=hash_seed, PYTHONPATH=core)
@@ -104,6 +105,35 @@ def test_uniforms_are_uniform_and_in_range():
     assert abs(correlation) < 4 / math.sqrt(N_DRAWS)
 
 
+def test_normals_are_box_muller_of_two_streams_alike_in_arrays_and_scalars():
+    """normals() is Box-Muller of uniforms() of its two streams; the scalar forms draw the same."""
+    keys = np.array([stable_id_key(i) for i in IDS], dtype=np.uint64)
+    sequence = np.arange(500, dtype=np.uint64)[:, None]
+    z = normals(8, keys[None, :], 7, sequence, streams=(1, 2))
+    radius, angle = uniforms(8, keys[None, :], 7, sequence, 1), uniforms(8, keys[None, :], 7,
+                                                                     sequence, 2)
+    assert np.array_equal(z, np.sqrt(-2.0 * np.log1p(-radius)) * np.cos(2.0 * math.pi * angle))
+    for k, q in [(0, 0), (3, 17), (1, 499)]:
+        words = (int(keys[k]), 7, q)
+        assert scalar_uniform(8, words, 1) == radius[q, k]
+        assert scalar_normal(8, words, (1, 2)) == z[q, k]
+    assert abs(z.mean()) < 4 / math.sqrt(z.size) and abs(z.std() - 1.0) < 0.05
+
+
+def test_surveillance_noise_is_one_shared_draw_per_aircraft_tick_and_axis():
+    """The same (seed, tick) gives every observer the same picture; noise 0 is the truth."""
+    truth = np.zeros((len(IDS), 3))
+    assert surveillance_positions(truth, IDS, 5, 10, 0.0) is truth
+    seen = surveillance_positions(truth, IDS, 5, 10, 3.0)
+    assert np.array_equal(seen, surveillance_positions(truth, IDS, 5, 10, 3.0))
+    assert not np.array_equal(seen, surveillance_positions(truth, IDS, 5, 11, 3.0))
+    assert not np.array_equal(seen, surveillance_positions(truth, IDS, 6, 10, 3.0))
+    key = stable_id_key(IDS[2])
+    assert seen[2, 1] == 3.0 * scalar_normal(5, (key, 1, 10), (3, 4))
+    reports = np.array([surveillance_positions(truth, IDS, 5, t, 3.0) for t in range(2000)])
+    assert abs(reports.std() - 3.0) < 0.1
+
+
 def test_loss_fraction_and_delay_statistics():
     """Delivered fraction is 1 - loss, delay mean and std match latency and jitter (4 sigma)."""
     loss, latency, jitter = 0.2, 0.15, 0.02
@@ -144,6 +174,27 @@ def test_channel_config_from_datalink_and_validation():
     overridden = ChannelConfig.from_datalink(datalink, max_age=2.0, latency=0.0, loss=0.5)
     assert overridden == ChannelConfig(0.0, 0.01, 0.5, 17, 2.0)
     assert ChannelConfig.from_datalink(None) == ChannelConfig()
+
+
+def test_channel_config_for_a_run_takes_overrides_over_the_scenario_and_the_algorithms_age():
+    """What the engine and the agent node build: None keeps the scenario's, 0 overrides it."""
+    datalink = DatalinkConfig(latency=0.2, jitter=0.01, loss=0.1, seed=17)
+    algorithm = SimpleNamespace(message_max_age_s=0.8)
+    assert channel_config_for(datalink, algorithm) == ChannelConfig(0.2, 0.01, 0.1, 17, 0.8)
+    assert channel_config_for(datalink, algorithm, seed=0, latency=0.0, jitter=0.0,
+                              loss=0.0) == ChannelConfig(0.0, 0.0, 0.0, 0, 0.8)
+    assert channel_config_for(datalink, algorithm, seed=5, loss=0.3) == ChannelConfig(
+        0.2, 0.01, 0.3, 5, 0.8)
+    assert channel_config_for(None, algorithm, jitter=0.02) == ChannelConfig(
+        0.0, 0.02, 0.0, 0, 0.8)
+    # the same configuration as engine.Engine builds for the same options
+    from fwca_core.engine import Engine
+    from fwca_core.paths import config_dir
+    from fwca_core.scenario import load_scenario
+    scenario = load_scenario(config_dir().parent / 'scenarios' / 'head_on.yaml')
+    engine = Engine(scenario, config_dir(), seed=5, latency=0.1, loss=0.2)
+    assert channel_config_for(scenario.datalink, engine.algorithm, seed=5, latency=0.1,
+                              loss=0.2) == engine.channel.config
     for bad in ({'loss': 1.5}, {'loss': -0.1}, {'latency': -1.0}, {'jitter': float('nan')},
                 {'max_age': 0.0}):
         with pytest.raises(ValueError):

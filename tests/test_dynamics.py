@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 from fwca_core import dynamics as dyn
 from fwca_core import flight
 from fwca_core.airframe import load_airframe
-from fwca_core.atmosphere import air_density, GRAVITY
+from fwca_core.atmosphere import air_density, GRAVITY, log_density_ratio, SEA_LEVEL_DENSITY
 
 ROOT = Path(__file__).resolve().parents[1]
 AIRFRAME = load_airframe(ROOT / 'config' / 'airframes' / 'paper_uav.yaml')
@@ -314,6 +314,20 @@ def test_drag_polar_and_thrust_limit_in_a_five_g_pull():
                   * (air_density(pull.altitude) / air_density(0.0)) + 1e-9)
 
 
+def test_the_atmosphere_has_one_law_in_its_two_forms():
+    """The kernels' ln(rho / rho0) and air_density are one law, clamped to 0-11 km alike.
+
+    air_density takes each array element through the scalar formula: the same bits.
+    """
+    altitudes = np.array([-50.0, 0.0, 1.5, 3248.0, 10999.0, 11000.0, 12000.0])
+    for h in altitudes:
+        assert SEA_LEVEL_DENSITY * math.exp(log_density_ratio(h)) == pytest.approx(
+            air_density(h), rel=1e-15)
+    assert air_density(altitudes).tolist() == [air_density(float(h)) for h in altitudes]
+    assert air_density(-50.0) == SEA_LEVEL_DENSITY
+    assert air_density(12000.0) == air_density(11000.0) == pytest.approx(0.3639, abs=1e-4)
+
+
 # ---------------------------------------------------------------- 5. trimmed flight holds
 
 def test_trimmed_level_flight_holds_altitude_and_speed():
@@ -601,6 +615,34 @@ def test_truth_enu_converts_body_rates_and_a_banked_attitude():
     left = Rotation.from_quat(orientation[0]).apply([0.0, 1.0, 0.0])
     # Banked 30 deg right while flying east: the left wing (north) rises by sin(30 deg).
     np.testing.assert_allclose(left, [0.0, math.cos(math.radians(30.0)), 0.5], atol=1e-12)
+
+
+def test_one_body_to_ned_rotation_for_kernels_agents_and_truth():
+    """rotation_ned_from_frd, as Python runs it (own_kinematics) and as the kernels compile it.
+
+    The kernels' position derivative and bank, the agents' own velocity and bank and the truth's
+    scipy rotation agree; the compiled ones to rounding (fastmath may fuse), the rest exactly.
+    """
+    from fwca_core.agent import own_kinematics
+    rng = np.random.default_rng(5)
+    states = np.repeat(trimmed()[0][None], 32, axis=0)
+    states[:, dyn.X_U:dyn.X_W + 1] = rng.normal(0.0, 40.0, (32, 3))
+    quaternions = rng.normal(0.0, 1.0, (32, 4))
+    states[:, dyn.X_Q0:dyn.X_Q3 + 1] = quaternions / np.linalg.norm(quaternions, axis=1)[:, None]
+    commands = np.repeat(trimmed()[1][None], 32, axis=0)
+    params = np.repeat(PRM[None], 32, axis=0)
+    d = dyn.derivatives(states, commands, params)
+    out = dyn.outputs(states, commands, params)
+    _, truth_velocity, _, _ = flight.truth_enu(states)
+    for i, state in enumerate(states):
+        rotation = dyn.rotation_ned_from_frd(*state[dyn.X_Q0:dyn.X_Q3 + 1].tolist())
+        ned = dyn.ned_from_frd(rotation, *state[dyn.X_U:dyn.X_W + 1].tolist())
+        _, velocity, bank, _ = own_kinematics(state)
+        assert velocity.tolist() == [ned[1], ned[0], -ned[2]]
+        assert bank == dyn.bank_of(rotation)
+        np.testing.assert_allclose(d[i, dyn.X_NORTH:dyn.X_DOWN + 1], ned, rtol=0, atol=1e-12)
+        assert out[i, dyn.Y_BANK] == pytest.approx(bank, abs=1e-12)
+        np.testing.assert_allclose(velocity, truth_velocity[i], rtol=0, atol=1e-12)
 
 
 # ---------------------------------------------------------------- 10. batch integration

@@ -20,6 +20,7 @@ once; it is compiled with numba, because numpy's per-call overhead would dominat
 import math
 
 import numba
+from numba.extending import register_jitable
 import numpy as np
 
 from .airframe import (
@@ -61,13 +62,7 @@ from .airframe import (
     P_WING_AREA,
     P_WING_SPAN,
 )
-from .atmosphere import (
-    _DENSITY_EXPONENT,
-    GRAVITY,
-    LAPSE_RATE,
-    SEA_LEVEL_DENSITY,
-    SEA_LEVEL_TEMPERATURE,
-)
+from .atmosphere import GRAVITY, log_density_ratio, SEA_LEVEL_DENSITY, temperature_ratio
 
 # --- state vector x (per aircraft) ---
 X_NORTH, X_EAST, X_DOWN = 0, 1, 2          # position, NED, m
@@ -123,11 +118,38 @@ HOLD_LOAD_LIMITS = (-1.0, 3.0)  # g: what the hold mode may ask for
 MIN_AIRSPEED = 1.0       # m/s: keeps the aerodynamic angles defined in a tail slide
 
 
-@numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
-def _log_density_ratio(altitude_m):
-    """Return ln(rho / rho0) (ISA troposphere): density and thrust lapse both exponentiate it."""
-    clamped = min(max(altitude_m, 0.0), 11000.0)
-    return _DENSITY_EXPONENT * math.log(1.0 - LAPSE_RATE * clamped / SEA_LEVEL_TEMPERATURE)
+# Formulas written once as plain Python, which Python callers run as they are and the kernels
+# compile: inline='always' puts them into a kernel's own code (numba IR), under its flags.
+# atmosphere.py imports no numba (loading a file should not cost it), so they are registered here.
+for _formula in (temperature_ratio, log_density_ratio):
+    register_jitable(inline='always')(_formula)
+
+
+@register_jitable(inline='always')
+def rotation_ned_from_frd(q0, q1, q2, q3):
+    """Return the rotation matrix body FRD -> NED of a scalar-first quaternion, row-major.
+
+    The 9-tuple (r11, r12, r13, r21, ..., r33) of floats; the quaternion is not normalised
+    (RK4's inner stages see one a little off unit length). Every body-to-NED rotation of a
+    dynamics state is this one: the kernels, the agents' own kinematics.
+    """
+    return (1.0 - 2.0 * (q2 * q2 + q3 * q3), 2.0 * (q1 * q2 - q0 * q3), 2.0 * (q1 * q3 + q0 * q2),
+            2.0 * (q1 * q2 + q0 * q3), 1.0 - 2.0 * (q1 * q1 + q3 * q3), 2.0 * (q2 * q3 - q0 * q1),
+            2.0 * (q1 * q3 - q0 * q2), 2.0 * (q2 * q3 + q0 * q1), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
+
+
+@register_jitable(inline='always')
+def ned_from_frd(rotation, u, v, w):
+    """Return (north, east, down) of a body FRD vector (u, v, w) by rotation_ned_from_frd."""
+    r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation
+    return (r11 * u + r12 * v + r13 * w, r21 * u + r22 * v + r23 * w,
+            r31 * u + r32 * v + r33 * w)
+
+
+@register_jitable(inline='always')
+def bank_of(rotation):
+    """Return the Euler bank angle, rad, of a rotation_ned_from_frd matrix."""
+    return math.atan2(rotation[7], rotation[8])
 
 
 @numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
@@ -162,20 +184,12 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     hold = mode == MODE_HOLD
 
     q0, q1, q2, q3 = x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
-    # rotation matrix body -> NED
-    r11 = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
-    r12 = 2.0 * (q1 * q2 - q0 * q3)
-    r13 = 2.0 * (q1 * q3 + q0 * q2)
-    r21 = 2.0 * (q1 * q2 + q0 * q3)
-    r22 = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
-    r23 = 2.0 * (q2 * q3 - q0 * q1)
-    r31 = 2.0 * (q1 * q3 - q0 * q2)
-    r32 = 2.0 * (q2 * q3 + q0 * q1)
-    r33 = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+    rotation = rotation_ned_from_frd(q0, q1, q2, q3)
+    r11, _, _, r21, _, _, r31, r32, r33 = rotation
     bank = 0.0
     heading = 0.0
     if hold or with_outputs:
-        bank = math.atan2(r32, r33)
+        bank = bank_of(rotation)
         heading = math.atan2(r21, r11)  # (-pi, pi]: only ever used wrapped, or in the outputs
 
     bu, bv, bw = x[X_U], x[X_V], x[X_W]
@@ -189,17 +203,15 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     else:  # purely sideways: alpha is atan2's signed zero or pi
         cos_alpha, sin_alpha = math.cos(alpha), math.sin(alpha)
     beta = math.asin(_clip(bv / airspeed, -1.0, 1.0))
-    v_north = r11 * bu + r12 * bv + r13 * bw
-    v_east = r21 * bu + r22 * bv + r23 * bw
-    v_down = r31 * bu + r32 * bv + r33 * bw
+    v_north, v_east, v_down = ned_from_frd(rotation, bu, bv, bw)
     sin_flight_path = _clip(-v_down / airspeed, -1.0, 1.0)
     cos_flight_path = math.sqrt(1.0 - sin_flight_path * sin_flight_path)
     flight_path = 0.0
     if hold or with_outputs:
         flight_path = math.asin(sin_flight_path)
     altitude = -x[X_DOWN]
-    log_density_ratio = _log_density_ratio(altitude)
-    rho = SEA_LEVEL_DENSITY * math.exp(log_density_ratio)
+    log_sigma = log_density_ratio(altitude)
+    rho = SEA_LEVEL_DENSITY * math.exp(log_sigma)
     qbar = 0.5 * rho * airspeed * airspeed
     qbar_s = max(qbar * area, 1e-6)
     rate_scale_lon = chord / (2.0 * airspeed)
@@ -241,7 +253,7 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     throttle_raw = x[X_THROTTLE_INTEGRAL] + K_SPEED * speed_error
     throttle = _clip(throttle_raw, 0.0, 1.0)
     thrust = throttle * prm[P_STATIC_THRUST] \
-        * math.exp(prm[P_THRUST_LAPSE_EXPONENT] * log_density_ratio)
+        * math.exp(prm[P_THRUST_LAPSE_EXPONENT] * log_sigma)
 
     # Pitch: invert the lift curve for the alpha that gives the load factor (+ integrator bias).
     cl_plain = (load_cmd + x[X_PITCH_BIAS]) * weight / qbar_s

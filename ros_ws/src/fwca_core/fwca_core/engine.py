@@ -25,8 +25,9 @@ import numpy as np
 from . import dynamics as dyn
 from .airframe import P_WING_SPAN
 from .algorithm_config import load_algorithm_config, with_scenario_surveillance
-from .datalink import ChannelConfig, DatalinkChannel
+from .datalink import channel_config_for, DatalinkChannel
 from .receiver import ReceiverBank, total_counts
+from .scenario import dsd_of
 from .schedule import Schedule
 from .strategies import AircraftSetup, make_strategy
 from .tick import OwnState, Picture, run_tick
@@ -77,14 +78,10 @@ class Engine:
         self.ids = self.world.ids
         self.cooperative = np.array([spec.cooperative for spec in scenario.aircraft])
         self.spans = self.world.params[:, P_WING_SPAN].copy()
-        self.dsd = scenario.dsd if scenario.dsd is not None else self.algorithm.dsd_m
-        link = scenario.datalink
-        self.seed = link.seed if seed is None else seed
-        channel_config = ChannelConfig(
-            latency=link.latency if latency is None else latency,
-            jitter=link.jitter if jitter is None else jitter,
-            loss=link.loss if loss is None else loss, seed=self.seed,
-            max_age=self.algorithm.message_max_age_s)
+        self.dsd = dsd_of(scenario, self.algorithm)
+        channel_config = channel_config_for(scenario.datalink, self.algorithm, seed=seed,
+                                            latency=latency, jitter=jitter, loss=loss)
+        self.seed = channel_config.seed
         self.channel = DatalinkChannel(channel_config)
         self.schedule = Schedule(self.algorithm)
         self.strategy = make_strategy(self.algorithm, strategy)

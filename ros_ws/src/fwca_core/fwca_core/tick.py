@@ -20,7 +20,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .schedule import surveillance_positions
+from .surveillance import surveillance_positions
 
 
 @dataclass

@@ -42,12 +42,12 @@ from fwca_core.algorithm_config import (
     ManeuverStyle,
     with_scenario_surveillance,
 )
-from fwca_core.datalink import ChannelConfig, DatalinkChannel
+from fwca_core.datalink import channel_config_for, DatalinkChannel
 from fwca_core.errors import ConfigError
 from fwca_core.parameters import parameter_specs
 from fwca_core.paths import config_dir as default_config_dir
 from fwca_core.receiver import Receiver
-from fwca_core.scenario import load_scenario
+from fwca_core.scenario import dsd_of, load_scenario
 from fwca_core.schedule import Schedule
 from fwca_core.strategies import make_strategy, strategy_class, strategy_names
 from fwca_core.tick import run_tick
@@ -112,14 +112,13 @@ class AgentNode(Node):
             raise ConfigError([f'{scenario_file}: no aircraft {self.aircraft_id!r} (parameter '
                                f'id); the scenario has {", ".join(ids)}'])
         self.index = ids.index(self.aircraft_id)
-        link = self.scenario.datalink
-        self.seed = link.seed if seed < 0 else seed
-        channel = DatalinkChannel(ChannelConfig(
-            latency=link.latency if latency < 0 else latency,
-            jitter=link.jitter if jitter < 0 else jitter,
-            loss=link.loss if loss < 0 else loss, seed=self.seed,
-            max_age=self.algorithm.message_max_age_s))
-        dsd = self.scenario.dsd if self.scenario.dsd is not None else self.algorithm.dsd_m
+        config_of_channel = channel_config_for(
+            self.scenario.datalink, self.algorithm, seed=None if seed < 0 else seed,
+            latency=None if latency < 0 else latency, jitter=None if jitter < 0 else jitter,
+            loss=None if loss < 0 else loss)
+        self.seed = config_of_channel.seed
+        channel = DatalinkChannel(config_of_channel)
+        dsd = dsd_of(self.scenario, self.algorithm)
         self.strategy = make_strategy(self.algorithm)
         setup = aircraft_setup(self.scenario, config, self.aircraft_id, dsd)
         self.agent = self.strategy.make_agent(setup)
