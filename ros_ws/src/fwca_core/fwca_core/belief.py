@@ -10,6 +10,7 @@ lives in agent.Decision).
 """
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -111,7 +112,7 @@ class OwnTrajectories:
     def of(self, maneuver: str) -> np.ndarray:
         """Return the (1, K, 3) trajectory of one candidate."""
         k = self.maneuvers.index(maneuver)
-        return self.positions[k:k + 1]
+        return self.positions[k:k + 1]  # type: ignore[index]  # None before a prediction
 
 
 @dataclass
@@ -126,8 +127,8 @@ class Belief:
 
     owner: str
     message_max_age: float
-    messages: object = None
-    tracks: Tracks = None
+    messages: Any = None  # a mapping with get(sender); __post_init__ makes None a dict
+    tracks: Tracks = None  # type: ignore[assignment]  # __post_init__ makes None a Tracks
     threats: list = field(default_factory=list)
     participant_since: dict = field(default_factory=dict)  # id -> time it became a participant
     own: OwnTrajectories = field(default_factory=OwnTrajectories)
@@ -159,6 +160,6 @@ class Belief:
     def extrapolated(self, other: str, horizon: float, points: int) -> np.ndarray:
         """Return (1, K, 3): `other`'s track flown straight on, on the own prediction's grid."""
         track = self.tracks[other]
-        lead = self.own.time - track.time
+        lead = self.own.time - track.time  # type: ignore[operator]  # None before a prediction
         return present_motion(track.position + lead * track.velocity, track.velocity,
                               horizon, points)

@@ -22,7 +22,7 @@ import numpy as np
 
 from . import paths
 from .airframe import airframe_path, available_airframes, load_airframe
-from .algorithm_config import load_algorithm_config
+from .algorithm_config import AlgorithmConfig, load_algorithm_config
 from .encounters import (
     choose,
     encounter_document,
@@ -426,7 +426,8 @@ _EMPTY_OUTCOME = {'min_distance': math.nan, 'closest_pair': '', 't_closest': mat
                   'maneuvered': 0, 'switches': 0, 'reversals': 0}
 
 
-_ALGORITHMS = {}  # config dir -> AlgorithmConfig, loaded once per worker process
+# config dir -> AlgorithmConfig, loaded once per worker process
+_ALGORITHMS: dict[Path, AlgorithmConfig] = {}
 
 
 def fly_encounter(spec, unit_index, config_dir=None):

@@ -9,6 +9,7 @@ through `parameters_from`.
 
 from dataclasses import dataclass, fields, is_dataclass, replace
 import math
+from typing import Any, cast
 
 from .errors import ConfigError
 
@@ -71,7 +72,7 @@ def check_value(spec: ParameterSpec, value) -> str | None:
     return None
 
 
-def parameters_from(defaults, mapping, where: str):
+def parameters_from(defaults: Any, mapping: dict | None, where: str) -> Any:
     """Return `defaults` (a parameter dataclass instance) with a mapping's values applied.
 
     Raise ConfigError naming `where`, the field and the problem, for every unknown key and
@@ -98,4 +99,5 @@ def parameters_from(defaults, mapping, where: str):
                 int(value) if spec.type is int else value)
     if problems:
         raise ConfigError(problems)
-    return replace(defaults, **values)
+    # is_dataclass also passes a dataclass type, which replace() refuses (reported, not fixed)
+    return replace(cast(Any, defaults), **values)

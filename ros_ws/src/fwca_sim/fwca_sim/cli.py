@@ -433,10 +433,12 @@ def command_test(options):
     root = project_root()
     print('fwca: ruff check', flush=True)
     lint = subprocess.call([sys.executable, '-m', 'ruff', 'check', '.'], cwd=root)
+    print('fwca: mypy (the core, mypy.ini)', flush=True)
+    types = subprocess.call([sys.executable, '-m', 'mypy', '--config-file', 'mypy.ini'], cwd=root)
     print('fwca: pytest', flush=True)
     tests = subprocess.call([sys.executable, '-m', 'pytest', 'tests'] + options.pytest_args,
                             cwd=root)
-    return lint or tests
+    return lint or types or tests
 
 
 def _scenario_options(parser):
@@ -579,7 +581,8 @@ def build_parser():
     cworker.set_defaults(handler=command_campaign_worker)
 
     test = commands.add_parser('test', help='run the lint and the whole test suite',
-                               description='ruff, then pytest on tests/ (what CI runs).')
+                               description='ruff, mypy on the core, then pytest on tests/ '
+                               '(what CI runs).')
     test.add_argument('pytest_args', nargs='*', metavar='PYTEST_ARG',
                       help='extra pytest arguments (after --, e.g. -- -k graph)')
     test.set_defaults(handler=command_test)
