@@ -12,14 +12,22 @@ Before a maneuver is flown (trigger 'activation') every participant's tag is tak
 the aircraft replies best to what each has declared it will fly.
 """
 
+from collections.abc import Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING
 
-def tag_of(belief, member_id, now):
+from .belief import Belief
+
+if TYPE_CHECKING:
+    from .evaluation import MemberOptions
+
+
+def tag_of(belief: Belief, member_id: str, now: float) -> str | None:
     """Return the tag `member_id` last sent, if its message is fresh; else None."""
     message = belief.fresh(member_id, now)
     return None if message is None else message.tag
 
 
-def fix_to_tags(members, belief, now):
+def fix_to_tags(members: Sequence['MemberOptions'], belief: Belief, now: float) -> None:
     """Fix each given member (never the aircraft itself) to its fresh tag, where it has one."""
     for member in members:
         tag = tag_of(belief, member.id, now)
@@ -27,7 +35,8 @@ def fix_to_tags(members, belief, now):
             member.fixed = member.maneuvers.index(tag)
 
 
-def disagreeing(members, solution, belief, now):
+def disagreeing(members: Sequence['MemberOptions'], solution: Mapping[str, str], belief: Belief,
+                now: float) -> list['MemberOptions']:
     """Return the members whose fresh tag differs from what `solution` chose for them."""
     found = []
     for member in members[1:]:
@@ -37,6 +46,6 @@ def disagreeing(members, solution, belief, now):
     return found
 
 
-def leads(own_id, disagreeing_members):
+def leads(own_id: str, disagreeing_members: Iterable['MemberOptions']) -> bool:
     """Return whether this aircraft keeps its own solution: the smallest id of the dispute."""
     return min([own_id] + [m.id for m in disagreeing_members]) == own_id

@@ -6,10 +6,16 @@ as these bytes (a struct pack instead of building rclpy message objects field by
 tests/test_cdr.py checks every encoder against rclpy's deserializer.
 """
 
+from collections.abc import Sequence
 import struct
+from typing import Any
+
+from numpy.typing import NDArray
 
 ENCAPSULATION = b'\x00\x01\x00\x00'  # CDR little endian, options 0
 _ZERO_COVARIANCE = struct.pack('<36d', *([0.0] * 36))
+
+Vector = Sequence[float] | NDArray[Any]  # a 3- or 4-vector, unpacked into the message
 
 
 class _Buffer:
@@ -33,14 +39,15 @@ class _Buffer:
         self.data.extend(blob)
 
 
-def split_stamp(seconds):
+def split_stamp(seconds: float) -> tuple[int, int]:
     """Return (sec, nanosec) of a time in seconds, as builtin_interfaces/Time holds it."""
     nanoseconds = round(seconds * 1e9)
     return nanoseconds // 1_000_000_000, nanoseconds % 1_000_000_000
 
 
-def encode_odometry(stamp_s, frame_id, child_frame_id, position, orientation_xyzw,
-                    linear_velocity, angular_velocity):
+def encode_odometry(stamp_s: float, frame_id: str, child_frame_id: str, position: Vector,
+                    orientation_xyzw: Vector, linear_velocity: Vector,
+                    angular_velocity: Vector) -> bytes:
     """Return the CDR bytes of a nav_msgs/msg/Odometry with zero covariances."""
     buffer = _Buffer()
     buffer.pack('<iI', *split_stamp(stamp_s))
@@ -53,15 +60,19 @@ def encode_odometry(stamp_s, frame_id, child_frame_id, position, orientation_xyz
     return ENCAPSULATION + bytes(buffer.data)
 
 
-def encode_string(text):
+def encode_string(text: str) -> bytes:
     """Return the CDR bytes of a std_msgs/msg/String."""
     buffer = _Buffer()
     buffer.string(text)
     return ENCAPSULATION + bytes(buffer.data)
 
 
-def encode_aircraft_state(stamp_s, aircraft_id, position, velocity, orientation_xyzw,
-                          angular_velocity, scalars, mode, maneuver, tick=0, onboard=None):
+def encode_aircraft_state(stamp_s: float, aircraft_id: str, position: Vector,
+                          velocity: Vector, orientation_xyzw: Vector,
+                          angular_velocity: Vector, scalars: Sequence[float], mode: str,
+                          maneuver: str, tick: int = 0,
+                          onboard: tuple[Vector, Vector, Vector] | None = None
+                          ) -> bytes:
     """Return the CDR bytes of a fwca_msgs/msg/AircraftState.
 
     :param scalars: the 13 float64 fields from airspeed to thrust, in the message's order

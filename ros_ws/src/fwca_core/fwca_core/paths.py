@@ -8,7 +8,7 @@ import os
 from pathlib import Path
 
 
-def project_root():
+def project_root() -> Path:
     """Return the repository root (the folder holding config/ and scenarios/)."""
     override = os.environ.get('FWCA_ROOT')
     if override:
@@ -16,11 +16,11 @@ def project_root():
     return Path(__file__).resolve().parents[4]
 
 
-def config_dir():
+def config_dir() -> Path:
     """Return the project's config/ directory."""
     return project_root() / 'config'
 
 
-def scenarios_dir():
+def scenarios_dir() -> Path:
     """Return the project's scenarios/ directory."""
     return project_root() / 'scenarios'

@@ -7,12 +7,17 @@ There is no wall clock in the engine: log times are simulated times.
 """
 
 import json
+import os
+from typing import TYPE_CHECKING
 
 from mcap.writer import CompressionType, Writer
 
 from .cdr import encode_odometry, encode_string
 from .recording import DATALINK_STATS_SUFFIX, DECISIONS_TOPIC, EVENTS_TOPIC, RUN_METADATA
 from .schemas import schema_text, type_hash
+
+if TYPE_CHECKING:
+    from .engine import EngineResult
 
 ODOMETRY = 'nav_msgs/msg/Odometry'
 STRING = 'std_msgs/msg/String'
@@ -22,7 +27,7 @@ def _nanoseconds(seconds):
     return round(seconds * 1e9)
 
 
-def write_recording(result, metadata, path):
+def write_recording(result: 'EngineResult', metadata: dict, path: str | os.PathLike) -> None:
     """Write an EngineResult to an MCAP file (profile ros2, ros2msg schemas, CDR messages)."""
     with open(path, 'wb') as stream:
         writer = Writer(stream, compression=CompressionType.ZSTD)
@@ -44,7 +49,7 @@ def write_recording(result, metadata, path):
                           for i in result.datalink_by_receiver}
         sequence = 0
         # Interleave by time so that the file reads in log order like a live recording.
-        timed = []
+        timed: list[tuple] = []
         for k, t in enumerate(result.times):
             for n, aircraft_id in enumerate(result.ids):
                 timed.append((t, 0, n, ('truth', k, n, aircraft_id)))
@@ -76,7 +81,7 @@ def write_recording(result, metadata, path):
         writer.finish()
 
 
-def write_decisions(result, path):
+def write_decisions(result: 'EngineResult', path: str | os.PathLike) -> None:
     """Write every decision and event as JSON lines (decisions.jsonl), in time order."""
     rows = [dict(d, kind='evaluation') for d in result.decisions] + list(result.events)
     rows.sort(key=lambda r: (r['t'], r['id'], r['kind'] != 'evaluation'))

@@ -52,7 +52,7 @@ def _field_types(text, package):
         yield f'{dep_package}/msg/{dep_name}'
 
 
-def schema_text(type_name):
+def schema_text(type_name: str) -> str:
     """Return the full ros2msg schema text of `pkg/msg/Type` with its dependencies."""
     top = _find(type_name, '.msg').read_text()
     blocks, seen, pending = [], {type_name}, list(_field_types(top, type_name.split('/')[0]))
@@ -69,7 +69,7 @@ def schema_text(type_name):
     return '\n'.join([top] + blocks)
 
 
-def type_hash(type_name):
+def type_hash(type_name: str) -> str:
     """Return the RIHS01 type hash string of `pkg/msg/Type`."""
     document = json.loads(_find(type_name, '.json').read_text())
     for entry in document['type_hashes']:

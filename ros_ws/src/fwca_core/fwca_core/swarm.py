@@ -44,9 +44,11 @@ def _group_sizes(count):
     return sizes
 
 
-def dense_swarm(count, seed=0, duration=10.0, spacing=300.0, altitudes=(3000.0, 3400.0),
-                speeds=(70.0, 85.0), streams=4, jitter_deg=10.0, min_separation=150.0,
-                safe_distance=60.0, airframe='paper_uav'):
+def dense_swarm(count: int, seed: int = 0, duration: float = 10.0, spacing: float = 300.0,
+                altitudes: tuple[float, float] = (3000.0, 3400.0),
+                speeds: tuple[float, float] = (70.0, 85.0), streams: int = 4,
+                jitter_deg: float = 10.0, min_separation: float = 150.0,
+                safe_distance: float = 60.0, airframe: str = 'paper_uav') -> dict:
     """Return a scenario document of `count` aircraft in a dense swarm (module docstring).
 
     :param count: number of aircraft, >= 2; ids U0001, U0002, ...
@@ -72,7 +74,7 @@ def dense_swarm(count, seed=0, duration=10.0, spacing=300.0, altitudes=(3000.0, 
     earliest = max(CONFLICT_FRACTION[0] * duration, MIN_CONFLICT_TIME)
     latest = max(CONFLICT_FRACTION[1] * duration, earliest)
     starts = np.empty((0, 3))
-    aircraft = []
+    aircraft: list[dict] = []
     for size in _group_sizes(count):
         for _ in range(MAX_DRAWS):
             centre = np.array([rng.uniform(-0.5 * side, 0.5 * side),

@@ -6,13 +6,14 @@ function once at start-up moves the cost to where nobody waits.
 """
 
 import numpy as np
+from numpy.typing import NDArray
 
 from . import dynamics as dyn
 from .evaluation import common_grid, evaluate, MemberOptions, pad_matrix
 from .flight import AutopilotCommand, command_row, trim
 
 
-def warm_up(params):
+def warm_up(params: NDArray[np.float64]) -> None:
     """Call each compiled function once with a trimmed aircraft of these airframe parameters."""
     state, command = trim(params, [0.0, 0.0, 1000.0], 0.0, 80.0)
     dyn.step_rk4(state[None].copy(), command[None], params[None], 0.1, 1)
@@ -28,7 +29,7 @@ def warm_up(params):
               MemberOptions('B', ['x'], track[:1], 0.0, 10.0)], 0.425, 1.19, 0.1, 3)
 
 
-def main():
+def main() -> None:
     """Compile (or load) every numba function once, filling numba's on-disk cache."""
     from .airframe import airframe_path, load_airframe
     from .paths import config_dir
