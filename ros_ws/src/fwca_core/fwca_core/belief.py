@@ -9,12 +9,19 @@ Modules read and write a Belief; nothing else passes between them (what the airc
 lives in agent.Decision).
 """
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .prediction import present_motion
+
+if TYPE_CHECKING:
+    from .threats import Threat
+
+Floats = NDArray[np.float64]  # an array of floats
 
 
 @dataclass
@@ -67,9 +74,10 @@ class Tracks:
         self.owner = owner
         self.index: dict[str, int] = {}
         self._made: dict[str, Track] = {}
-        self._ids = None
+        self._ids: Sequence[str] | None = None
 
-    def update(self, time, ids, positions, velocities, cooperative, spans):
+    def update(self, time: float, ids: Sequence[str], positions: Floats, velocities: Floats,
+               cooperative: NDArray[np.bool_], spans: Floats) -> None:
         """Replace the picture (arrays in the order of `ids`)."""
         self.time = time
         if self._ids is not ids:
@@ -139,21 +147,21 @@ class Belief:
         if self.tracks is None:
             self.tracks = Tracks(self.owner)
 
-    def set_threats(self, threats, now=None):
+    def set_threats(self, threats: Iterable['Threat'], now: float | None = None) -> None:
         """Take the participants threat management chose, noting since when each is one."""
         self.threats = list(threats)
         if now is not None:
             self.participant_since = {t.id: self.participant_since.get(t.id, now)
                                       for t in self.threats}
 
-    def fresh(self, other: str, now: float):
+    def fresh(self, other: str, now: float) -> TrajectoryMessage | None:
         """Return the latest message of `other` if it is recent enough to believe, else None."""
         message = self.messages.get(other)
         if message is None or now - message.stamp > self.message_max_age:
             return None
         return message
 
-    def heard_from(self, other: str, now: float):
+    def heard_from(self, other: str, now: float) -> TrajectoryMessage | None:
         """Return `other`'s fresh message if it cooperates, else None (its track is all)."""
         return self.fresh(other, now) if self.tracks[other].cooperative else None
 

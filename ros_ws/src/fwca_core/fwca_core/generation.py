@@ -11,10 +11,12 @@ kept, ties in a fixed order of preference (pull up, then the hardest rolls), and
 preferred style always stays among them (section 6: continuity between frames).
 """
 
+from collections.abc import Sequence
 import functools
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 # Tie order when geometry does not decide (dead-ahead threats): climb first (paper section 3:
 # climbing is the safe side), then the hardest rolls, the gentler ones, and last dive and maintain.
@@ -25,7 +27,7 @@ MIN_OFFSET = 1.0  # m: a CPA offset smaller than this gives no direction
 MIN_DIVE_ALTITUDE = 300.0  # m: below it a dive is never offered (ground collision risk)
 
 
-def velocity_frame(velocity):
+def velocity_frame(velocity: Sequence[float]) -> tuple[tuple[float, float, float], ...]:
     """Return unit vectors (forward, right, up) of the host's velocity frame, ENU (tuples).
 
     Plain floats: every agent calls this ten times a second, on one vector.
@@ -42,7 +44,8 @@ def velocity_frame(velocity):
     return (fx, fy, fz), (rx, ry, rz), up
 
 
-def cpa_offsets(own_position, own_velocity, positions, velocities, horizon):
+def cpa_offsets(own_position: ArrayLike, own_velocity: ArrayLike, positions: ArrayLike,
+                velocities: ArrayLike, horizon: float) -> NDArray[np.float64]:
     """Return (K, 2) offsets (right, up), m, of each threat at its CPA within the horizon."""
     return np.array(_cpa_offsets(own_position, own_velocity, positions, velocities, horizon),
                     dtype=float).reshape(-1, 2)
@@ -73,8 +76,11 @@ def _tie_rank(ids):
             for style_id in ids}
 
 
-def generate(styles, bank, own_position, own_velocity, threat_positions, threat_velocities,
-             risks, horizon, last_preferred=None, altitude=None):
+def generate(styles: Sequence, bank: float, own_position: ArrayLike, own_velocity: ArrayLike,
+             threat_positions: Sequence[NDArray[np.float64]],
+             threat_velocities: Sequence[NDArray[np.float64]], risks: Sequence[float],
+             horizon: float, last_preferred: str | None = None,
+             altitude: float | None = None) -> list[str]:
     """Return the ids of the three styles to predict, in the pool's order.
 
     Plain floats throughout: every agent runs this ten times a second on a few threats.

@@ -37,7 +37,7 @@ class ParameterSpec:
     read_only: bool
 
 
-def parameter_specs(instance, prefix: str = '') -> list[ParameterSpec]:
+def parameter_specs(instance: Any, prefix: str = '') -> list[ParameterSpec]:
     """Return the ParameterSpecs of a dataclass instance's parameter fields (current values)."""
     specs = []
     for item in fields(instance):
@@ -52,7 +52,7 @@ def parameter_specs(instance, prefix: str = '') -> list[ParameterSpec]:
     return specs
 
 
-def check_value(spec: ParameterSpec, value) -> str | None:
+def check_value(spec: ParameterSpec, value: object) -> str | None:
     """Return what is wrong with a value for a parameter, or None when it is acceptable."""
     if spec.type is bool:
         return None if isinstance(value, bool) else f'must be true or false, got {value!r}'

@@ -4,13 +4,18 @@ Both `tools/fwca run` and `tools/fwca report` build the summary with `build_summ
 recording holds, so the two agree byte for byte.
 """
 
+from collections.abc import Iterable, Sequence
 import itertools
 import json
+from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
+
+Floats = NDArray[np.float64]  # an array of floats
 
 
-def segment_minimum(times, relative):
+def segment_minimum(times: Floats, relative: Floats) -> tuple[float, float]:
     """Return (minimum distance m, time s) of a relative track, linear between samples.
 
     Between two samples the relative position is taken to move in a straight line, so a closest
@@ -42,7 +47,7 @@ def segment_minimum(times, relative):
     return best_distance, best_time
 
 
-def pairwise_minima(ids, times, positions):
+def pairwise_minima(ids: Sequence[str], times: Floats, positions: Floats) -> list[dict]:
     """Return one dict per pair: a, b, min_distance (m), t (s).
 
     :param ids: aircraft ids, in scenario order
@@ -57,8 +62,10 @@ def pairwise_minima(ids, times, positions):
     return pairs
 
 
-def build_summary(scenario_name, safe_distance, ids, times, positions, *, duration, wall_time,
-                  activations=(), datalink=None, missed_deadlines=0):
+def build_summary(scenario_name: str, safe_distance: float, ids: Sequence[str],
+                  times: Floats, positions: Floats, *, duration: float, wall_time: float,
+                  activations: Iterable[dict] = (), datalink: dict | None = None,
+                  missed_deadlines: int = 0) -> dict:
     """Return the summary.json document (docs/formats.md) of one run.
 
     wall_time: wall s the flight itself took; missed_deadlines: module deadlines missed in
@@ -81,12 +88,12 @@ def build_summary(scenario_name, safe_distance, ids, times, positions, *, durati
     }
 
 
-def write_summary(summary, path):
+def write_summary(summary: dict, path: Path) -> None:
     """Write summary.json with stable formatting (sorted nothing: the contract's key order)."""
     path.write_text(json.dumps(summary, indent=2) + '\n')
 
 
-def format_table(summary):
+def format_table(summary: dict) -> str:
     """Return the pairwise minimum-distance matrix as text, one row per aircraft."""
     ids = summary['aircraft']
     matrix = {(p['a'], p['b']): p['min_distance'] for p in summary['pairs']}

@@ -8,9 +8,11 @@ Only aircraft within `neighbourhood_radius` are scored, found with a k-d tree (s
 over a swarm of N is O(N log N) rather than all N^2 pairs.
 """
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 
@@ -24,7 +26,9 @@ class Threat:
     closing_speed: float
 
 
-def risk(own_position, own_velocity, positions, velocities):
+def risk(own_position: ArrayLike, own_velocity: ArrayLike, positions: ArrayLike,
+         velocities: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                        NDArray[np.float64]]:
     """Return (R 1/s, RD m, RS m/s) arrays of targets relative to one aircraft.
 
     :param own_position: (3,) m; own_velocity: (3,) m/s
@@ -38,7 +42,8 @@ def risk(own_position, own_velocity, positions, velocities):
     return closing / safe_distance, distance, closing
 
 
-def rank_threats(ids, risks, distances, closing, max_participants):
+def rank_threats(ids: Sequence[str], risks: NDArray[np.float64], distances: NDArray[np.float64],
+                 closing: NDArray[np.float64], max_participants: int) -> list[Threat]:
     """Return the most imminent Threats, best first; ties broken by id (same on every aircraft)."""
     risks = np.asarray(risks, dtype=float)
     closing = np.asarray(closing, dtype=float)
@@ -66,7 +71,8 @@ class ThreatManager:
         self.max_participants = max_participants
         self.neighbourhood_radius = neighbourhood_radius
 
-    def participants(self, host_indices, ids, positions, velocities):
+    def participants(self, host_indices: Iterable[int], ids: Sequence[str], positions: ArrayLike,
+                     velocities: ArrayLike) -> list[list[Threat]]:
         """Return, for each host index, its list of Threats among all aircraft given.
 
         Every (host, neighbour) pair of the whole swarm is scored in one vectorised pass, then
@@ -118,7 +124,7 @@ class ThreatManager:
         sorted_slot = slot[order]
         first = np.searchsorted(sorted_slot, sorted_slot, side='left')
         order = order[np.arange(len(order)) - first < self.max_participants]
-        result = [[] for _ in hosts]
+        result: list[list[Threat]] = [[] for _ in hosts]
         for host_slot, other_k, risk, d, c in zip(
                 slot[order].tolist(), other[order].tolist(),
                 risks[order].tolist(), distance[order].tolist(), closing[order].tolist()):

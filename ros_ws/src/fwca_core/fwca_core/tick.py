@@ -16,11 +16,15 @@ only (OwnState), as an onboard computer would.
 """
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, TYPE_CHECKING
 
 import numpy as np
 
 from .schedule import surveillance_positions
+
+if TYPE_CHECKING:
+    from .flight import AutopilotCommand
+    from .strategies.base import Strategy
 
 
 @dataclass
@@ -67,14 +71,14 @@ class Transport(Protocol):
     def observe(self, tick: int) -> tuple[Picture, list[OwnState]]:
         """Return the surveillance Picture (true positions) and each agent's OwnState."""
 
-    def command(self, aircraft_id: str, command) -> None:
+    def command(self, aircraft_id: str, command: 'AutopilotCommand') -> None:
         """Make an aircraft fly an AutopilotCommand from now on."""
 
     def send(self, outgoing: list) -> None:
         """Share [(agent, TrajectoryMessage)] on the datalink."""
 
 
-def run_tick(tick: int, due: list, strategy, agents: list, transport: Transport,
+def run_tick(tick: int, due: list, strategy: 'Strategy', agents: list, transport: Transport,
              seed: int, surveillance_noise_m: float) -> None:
     """Run one tick (see the module docstring).
 

@@ -5,9 +5,14 @@ A strategy is chosen by name: `strategy:` in config/algorithm.yaml, `--strategy 
 base.Strategy registered here; nothing else (node, engine, command line) names one.
 """
 
+from typing import TYPE_CHECKING
+
 from ..errors import ConfigError
 from .base import AircraftSetup, NoParameters, Strategy
 from .paper import PaperStrategy
+
+if TYPE_CHECKING:
+    from ..algorithm_config import AlgorithmConfig
 
 REGISTRY: dict[str, type[Strategy]] = {cls.name: cls for cls in (PaperStrategy,)}
 DEFAULT_STRATEGY = 'paper'
@@ -27,7 +32,7 @@ def strategy_class(name: str, where: str = 'strategy') -> type[Strategy]:
                            f'{", ".join(REGISTRY)}']) from None
 
 
-def make_strategy(algorithm, name: str | None = None) -> Strategy:
+def make_strategy(algorithm: 'AlgorithmConfig', name: str | None = None) -> Strategy:
     """Return the strategy `name` (default: the algorithm config's) set up for a run."""
     name = algorithm.strategy if name is None else name
     cls = strategy_class(name)

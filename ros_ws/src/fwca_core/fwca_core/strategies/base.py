@@ -10,9 +10,15 @@ parameters.parameter(...) metadata: config/algorithm.yaml's `strategies.<name>` 
 them, and the agent node declares them as typed, read-only ROS parameters, in one loop.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ..agent import Agent
+    from ..tick import OwnState, Picture
 
 
 @dataclass(frozen=True)
@@ -46,11 +52,12 @@ class Strategy:
         self.algorithm = algorithm
         self.parameters = self.Parameters() if parameters is None else parameters
 
-    def make_agent(self, aircraft: AircraftSetup, mailbox=None):
+    def make_agent(self, aircraft: AircraftSetup, mailbox: Any = None) -> 'Agent':
         """Return the agent of one aircraft (mailbox: see agent.Agent)."""
         raise NotImplementedError
 
-    def run_modules(self, agents, due, picture, own_states):
+    def run_modules(self, agents: list, due: Sequence[str], picture: 'Picture',
+                    own_states: Sequence['OwnState']) -> tuple[list, list]:
         """Run the modules due for each agent; return (commands, outgoing messages).
 
         :param agents: this strategy's agents; own_states: each one's tick.OwnState

@@ -8,11 +8,15 @@ trajectory, so the engine's swarm and the node's single agent run the same steps
 order and make the same decisions.
 """
 
+from collections.abc import Sequence
+from typing import Any
+
 from ..agent import Agent, own_kinematics
 from ..flight import hold_command_of
 from ..prediction import predict
 from ..threats import ThreatManager
-from .base import Strategy
+from ..tick import OwnState, Picture
+from .base import AircraftSetup, Strategy
 
 
 class PaperStrategy(Strategy):
@@ -25,13 +29,14 @@ class PaperStrategy(Strategy):
         self.threat_manager = ThreatManager(algorithm.max_participants,
                                             algorithm.neighbourhood_radius_m)
 
-    def make_agent(self, aircraft, mailbox=None):
+    def make_agent(self, aircraft: AircraftSetup, mailbox: Any = None) -> Agent:
         """Return the paper's Agent of one aircraft."""
         return Agent(aircraft.id, aircraft.params, self.algorithm, aircraft.dsd,
                      aircraft.cruise_speed, aircraft.wing_span,
                      self.algorithm.message_max_age_s, mailbox=mailbox)
 
-    def run_modules(self, agents, due, picture, own_states):
+    def run_modules(self, agents: list, due: Sequence[str], picture: Picture,
+                    own_states: Sequence[OwnState]) -> tuple[list, list]:
         """Run the modules due now for each agent, in schedule order (see Strategy)."""
         now = picture.time
         algorithm = self.algorithm
@@ -50,7 +55,8 @@ class PaperStrategy(Strategy):
                 position, velocity, bank, altitude = own_kinematics(own.state)
                 agent.generate(now, position, velocity, bank, altitude)
         if 'prediction' in due:
-            requests, counts = [], []
+            requests: list = []
+            counts: list = []
             for agent, own in zip(agents, own_states):
                 mine = agent.prediction_requests(own.state, own.command, own.plan) \
                     if agent.candidates else []
