@@ -9,11 +9,19 @@ Modules read and write a Belief; nothing else passes between them (what the airc
 lives in agent.Decision).
 """
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any, TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .prediction import present_motion
+
+if TYPE_CHECKING:
+    from .threats import Threat
+
+Floats = NDArray[np.float64]  # an array of floats
 
 
 @dataclass
@@ -66,9 +74,10 @@ class Tracks:
         self.owner = owner
         self.index: dict[str, int] = {}
         self._made: dict[str, Track] = {}
-        self._ids = None
+        self._ids: Sequence[str] | None = None
 
-    def update(self, time, ids, positions, velocities, cooperative, spans):
+    def update(self, time: float, ids: Sequence[str], positions: Floats, velocities: Floats,
+               cooperative: NDArray[np.bool_], spans: Floats) -> None:
         """Replace the picture (arrays in the order of `ids`)."""
         self.time = time
         if self._ids is not ids:
@@ -111,7 +120,7 @@ class OwnTrajectories:
     def of(self, maneuver: str) -> np.ndarray:
         """Return the (1, K, 3) trajectory of one candidate."""
         k = self.maneuvers.index(maneuver)
-        return self.positions[k:k + 1]
+        return self.positions[k:k + 1]  # type: ignore[index]  # None before a prediction
 
 
 @dataclass
@@ -126,8 +135,8 @@ class Belief:
 
     owner: str
     message_max_age: float
-    messages: object = None
-    tracks: Tracks = None
+    messages: Any = None  # a mapping with get(sender); __post_init__ makes None a dict
+    tracks: Tracks = None  # type: ignore[assignment]  # __post_init__ makes None a Tracks
     threats: list = field(default_factory=list)
     participant_since: dict = field(default_factory=dict)  # id -> time it became a participant
     own: OwnTrajectories = field(default_factory=OwnTrajectories)
@@ -138,27 +147,27 @@ class Belief:
         if self.tracks is None:
             self.tracks = Tracks(self.owner)
 
-    def set_threats(self, threats, now=None):
+    def set_threats(self, threats: Iterable['Threat'], now: float | None = None) -> None:
         """Take the participants threat management chose, noting since when each is one."""
         self.threats = list(threats)
         if now is not None:
             self.participant_since = {t.id: self.participant_since.get(t.id, now)
                                       for t in self.threats}
 
-    def fresh(self, other: str, now: float):
+    def fresh(self, other: str, now: float) -> TrajectoryMessage | None:
         """Return the latest message of `other` if it is recent enough to believe, else None."""
         message = self.messages.get(other)
         if message is None or now - message.stamp > self.message_max_age:
             return None
         return message
 
-    def heard_from(self, other: str, now: float):
+    def heard_from(self, other: str, now: float) -> TrajectoryMessage | None:
         """Return `other`'s fresh message if it cooperates, else None (its track is all)."""
         return self.fresh(other, now) if self.tracks[other].cooperative else None
 
     def extrapolated(self, other: str, horizon: float, points: int) -> np.ndarray:
         """Return (1, K, 3): `other`'s track flown straight on, on the own prediction's grid."""
         track = self.tracks[other]
-        lead = self.own.time - track.time
+        lead = self.own.time - track.time  # type: ignore[operator]  # None before a prediction
         return present_motion(track.position + lead * track.velocity, track.velocity,
                               horizon, points)
