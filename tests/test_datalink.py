@@ -245,6 +245,25 @@ def test_inbox_counts_each_drop_reason_once():
     assert all(type(v) is int for v in counts.values())
 
 
+def test_inbox_takes_any_uint64_sequence_and_judges_batches_as_one_by_one():
+    """A ROS sequence is any uint64; offer_many in one call is offer_fields copy by copy."""
+    copies = [('uav2', 2 ** 64 - 2, 9.9), ('uav3', 5, 9.0), ('uav2', 2 ** 64 - 1, 9.95),
+              ('uav2', 2 ** 64 - 1, 9.96), ('uav3', 4, 9.99), ('uav2', 7, 9.97),
+              ('uav3', 6, 10.5), ('uav1', 1, 9.9), ('uav9', 1, 9.9), ('uav3', 6, 9.98)]
+    one_by_one = Inbox('uav1', {'uav2', 'uav3'}, ChannelConfig(max_age=0.5))
+    taken = [one_by_one.offer_fields(sender, sequence, stamp, 10.0)
+             for sender, sequence, stamp in copies]
+    assert taken == [True, False, True, False, True, False, False, False, False, True]
+    assert one_by_one.last_sequence == {'uav2': 2 ** 64 - 1, 'uav3': 6}
+    batch = Inbox('uav1', {'uav2', 'uav3'}, ChannelConfig(max_age=0.5))
+    assert batch.offer_many(*zip(*copies), [10.0] * len(copies)) == taken
+    assert batch.counts() == one_by_one.counts() == {
+        'accepted': 4, 'dropped_unknown_sender': 2, 'dropped_stale': 1, 'dropped_future': 1,
+        'dropped_duplicate': 1, 'dropped_out_of_order': 1, 'dropped_malformed': 0,
+        'dropped_oversized': 0}
+    assert batch.last_sequence == one_by_one.last_sequence
+
+
 def test_inbox_boundaries_and_any_sender():
     """Age exactly max_age passes; a stamp within 1e-9 s of now is not future; None = anyone."""
     inbox = Inbox('uav1', None, ChannelConfig(max_age=1.0))

@@ -130,6 +130,16 @@ def test_stale_copies_are_judged_at_their_arrival_tick():
     assert receiver.counts()['dropped_by_reason']['stale'] == 1
 
 
+def test_sequences_of_any_uint64_are_ordered_and_judged():
+    """A ROS sequence is any uint64: the top two arrive in order, a repeat is a duplicate."""
+    receiver = make()
+    top = 2 ** 64 - 1
+    hear_all(receiver, [('A', top, 1.0), ('A', top - 1, 1.0), ('A', top, 1.0)])
+    assert [m.sequence for m in receiver.deliver(SCHEDULE.delivery_tick(1.0) + 1)] == [
+        top - 1, top]
+    assert receiver.counts()['dropped_by_reason']['duplicate'] == 1
+
+
 def test_total_counts_add_receivers_up():
     """summary.json's datalink block is the sum of the receivers' counts."""
     first = {'sent': 3, 'delivered': 2, 'dropped': 1, 'dropped_by_reason': {'lost': 1}}

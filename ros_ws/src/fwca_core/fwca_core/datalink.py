@@ -139,6 +139,70 @@ def _field(header, name):
     return getattr(header, name)
 
 
+JUDGED = ('future', 'stale', 'duplicate', 'out_of_order')  # the drops of judge_copies
+
+
+def judge_copies(groups, sequences, stamps, nows, last, has_last, max_age):
+    """Apply the inbox rules to copies offered in order: the one implementation of them.
+
+    A copy stamped after its `now` (+ TIME_TOLERANCE) is 'future'; one older than max_age
+    'stale'; of the others, one whose sequence equals its group's last accepted is 'duplicate',
+    lower 'out_of_order', higher accepted (and becomes the last). Each group (one receiver's
+    one sender) is judged on its own, its copies in array order. Inbox (one copy or a few, the
+    ROS agent's Receiver) and ReceiverBank (every copy of the engine's tick) both call this.
+
+    :param groups: (n,) ints, the group of each copy
+    :param sequences: (n,) non-negative integers (any integer dtype, or object for Python ints)
+    :param stamps, nows: (n,) s: when each copy was sent, and when it is offered
+    :param last, has_last: (n,) the last sequence accepted in each copy's group before these
+        copies (same dtype as sequences), and whether there is one
+    :param max_age: s
+    :returns: ({reason: (n,) bool} for 'accepted' and each of JUDGED, kept (n,) bool: the copy
+        is its group's last accepted one)
+    """
+    groups = np.asarray(groups)
+    count = len(groups)
+    if not count:
+        empty = np.zeros(0, dtype=bool)
+        return {name: empty for name in ('accepted', *JUDGED)}, empty
+    order = np.argsort(groups, kind='stable')  # each group contiguous, its copies in order
+    group, stamp, now = groups[order], np.asarray(stamps)[order], np.asarray(nows)[order]
+    future = stamp > now + TIME_TOLERANCE
+    stale = ~future & (now - stamp > max_age)
+    valid = ~(future | stale)
+    rank = np.concatenate([np.asarray(sequences)[order], np.asarray(last)[order]])
+    span = int(rank.max()) + 2 if rank.dtype != object else None
+    if span is None or span * count >= 2 ** 62:
+        # Ranks compare as the sequences do and stay small, so the shifts below cannot overflow
+        # whatever the sequences are (a ROS message's are any uint64, an Inbox's any int).
+        values, rank = np.unique(rank, return_inverse=True)
+        span = len(values) + 2
+    rank = rank.reshape(-1).astype(np.int64)
+    before = np.where(np.asarray(has_last)[order], rank[count:], -1)
+    rank = rank[:count]
+    # The last accepted before a copy is the running maximum of the valid copies before it in
+    # its group (a valid copy it rejects is never above that maximum), or what came before.
+    start = np.ones(count, dtype=bool)
+    start[1:] = group[1:] != group[:-1]
+    index = np.cumsum(start) - 1
+    shifted = np.where(valid, rank, -1) + 1 + index * span  # >= index * span
+    running = np.maximum.accumulate(shifted) - index * span - 1  # inclusive, per group
+    previous = np.empty_like(running)
+    previous[1:] = running[:-1]
+    previous[start] = -1
+    latest = np.maximum(previous, before)
+    fates = {'accepted': valid & (rank > latest), 'future': future, 'stale': stale,
+             'duplicate': valid & (rank == latest), 'out_of_order': valid & (rank < latest)}
+    # Within a group the accepted sequences rise: its last accepted copy is the one kept.
+    accepted = np.flatnonzero(fates['accepted'])
+    kept = np.zeros(count, dtype=bool)
+    if len(accepted):
+        kept[accepted[np.append(index[accepted][1:] != index[accepted][:-1], True)]] = True
+    unsorted = np.empty(count, dtype=np.int64)
+    unsorted[order] = np.arange(count)
+    return {name: mask[unsorted] for name, mask in fates.items()}, kept[unsorted]
+
+
 class Inbox:
     """The receiving end of one aircraft: filters what it hears and counts every drop by reason.
 
@@ -146,7 +210,8 @@ class Inbox:
     (stamp after now), 'stale' (now - stamp > max_age), 'duplicate' (the sequence last accepted
     from that sender), 'out_of_order' (lower than the last accepted from that sender; only
     increasing sequences are accepted, so an older repeat counts here), 'malformed' (a stamp or
-    sequence that is not a finite number / non-negative integer, or a caller's reject()).
+    sequence that is not a finite number / non-negative integer, or a caller's reject()). All
+    but the first and the last are judge_copies'.
 
     :param owner_id: the receiving aircraft's id
     :param known_senders: ids it may hear from, or None for any other aircraft
@@ -168,23 +233,45 @@ class Inbox:
         self.drops[reason] += 1
         return False
 
+    def knows(self, sender):
+        """Return whether copies from `sender` may be heard: not the owner, and known if listed."""
+        return sender != self.owner_id and (
+            self.known_senders is None or sender in self.known_senders)
+
+    def offer_many(self, senders, sequences, stamps, nows):
+        """Offer copies in order, by fields (already checked well-formed); return which are taken.
+
+        :param senders: ids; sequences: non-negative ints; stamps, nows: s (as offer_fields)
+        :returns: a list of bool, one per copy
+        """
+        taken = [False] * len(senders)
+        known = [k for k, sender in enumerate(senders) if self.knows(sender)]
+        self.drops['unknown_sender'] += len(senders) - len(known)
+        if not known:
+            return taken
+        group_of = {}
+        groups = [group_of.setdefault(senders[k], len(group_of)) for k in known]
+        last = [self.last_sequence.get(senders[k]) for k in known]
+        sequence = np.empty(len(known), dtype=object)  # Python ints: any size
+        sequence[:] = [sequences[k] for k in known]
+        before = np.empty(len(known), dtype=object)
+        before[:] = [0 if value is None else value for value in last]
+        fates, kept = judge_copies(np.array(groups), sequence, np.array([stamps[k] for k in known],
+                                   dtype=float), np.array([nows[k] for k in known], dtype=float),
+                                   before, np.array([v is not None for v in last]),
+                                   self.config.max_age)
+        for reason in JUDGED:
+            self.drops[reason] += int(fates[reason].sum())
+        self.accepted += int(fates['accepted'].sum())
+        for j in np.flatnonzero(kept):
+            self.last_sequence[senders[known[j]]] = sequence[j]
+        for j in np.flatnonzero(fates['accepted']):
+            taken[known[j]] = True
+        return taken
+
     def offer_fields(self, sender, sequence, stamp, now):
-        """Offer by fields (a copy already checked well-formed): the checks of offer, fast."""
-        last = self.last_sequence.get(sender)
-        if sender == self.owner_id or (
-                self.known_senders is not None and sender not in self.known_senders):
-            return self.reject('unknown_sender')
-        if stamp > now + TIME_TOLERANCE:
-            return self.reject('future')
-        if now - stamp > self.config.max_age:
-            return self.reject('stale')
-        if last is not None and sequence == last:
-            return self.reject('duplicate')
-        if last is not None and sequence < last:
-            return self.reject('out_of_order')
-        self.last_sequence[sender] = sequence
-        self.accepted += 1
-        return True
+        """Offer one copy by fields (already checked well-formed): offer's checks, unparsed."""
+        return self.offer_many([sender], [sequence], [stamp], [now])[0]
 
     def offer(self, message_header, now):
         """Return whether to accept a message; count it as accepted or dropped by reason.
@@ -194,8 +281,7 @@ class Inbox:
         :param now: s, the receiver's simulated time
         """
         sender = _field(message_header, 'sender')
-        if sender == self.owner_id or (
-                self.known_senders is not None and sender not in self.known_senders):
+        if not self.knows(sender):
             return self.reject('unknown_sender')
         try:
             stamp = float(_field(message_header, 'stamp'))

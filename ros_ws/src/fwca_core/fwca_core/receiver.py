@@ -2,16 +2,28 @@
 
 A ROS agent feeds every message it hears to its Receiver (`hear`) and takes out what is due at
 each tick (`deliver`). The in-process engine holds every agent's reception in one ReceiverBank,
-which does the same per copy in arrays. So the draws, delays, drop reasons and delivery order are
-the same in-process and over DDS (tests hold the two to each other).
+which does the same per copy in arrays. Both order the copies due with `arrival_order` and judge
+them with `datalink.judge_copies` (the Receiver through its Inbox), so the draws, delays, drop
+reasons and delivery order are the same in-process and over DDS by construction.
 """
 
-import heapq
 import itertools
 
 import numpy as np
 
-from .datalink import DROP_REASONS, Inbox, stable_id_key, TIME_TOLERANCE
+from .datalink import DROP_REASONS, Inbox, judge_copies, JUDGED, stable_id_key
+
+
+def arrival_order(ticks, dues, sender_keys, sequences, heard_order):
+    """Return the indices that put copies in the order they are handed over (one rule for both).
+
+    By arrival tick, then due time (s), sender key, sequence, and the order they were heard in.
+    Sequences may be an object array of Python ints (ranked first: any size sorts).
+    """
+    sequences = np.asarray(sequences)
+    if sequences.dtype == object:
+        sequences = np.unique(sequences, return_inverse=True)[1].reshape(-1)
+    return np.lexsort((heard_order, sequences, sender_keys, dues, ticks))
 
 
 class Receiver:
@@ -31,8 +43,8 @@ class Receiver:
         self.schedule = schedule
         self.range_m = range_m
         self.owner_key = stable_id_key(owner)
-        self._queue = []
-        self._order = itertools.count()  # never compare messages
+        self._pending = {}  # arrival tick -> [(due, sender key, sequence, heard order, message)]
+        self._order = itertools.count()
         self.heard = 0
         self.lost = 0
 
@@ -44,7 +56,7 @@ class Receiver:
         decides whether this copy arrives and when, and it is queued for the tick of its
         arrival. Stale, duplicate and out-of-order copies are dropped at delivery.
         """
-        if sender == self.owner or sender not in self.inbox.known_senders:
+        if not self.inbox.knows(sender):
             self.inbox.reject('unknown_sender')
             return False
         if not np.isfinite(stamp) or stamp > now + 1e-9:
@@ -70,8 +82,8 @@ class Receiver:
             return False
         due = stamp + delay
         tick = int(self.schedule.arrival_ticks(stamp, due))
-        heapq.heappush(self._queue, (tick, due, stable_id_key(sender), sequence,
-                                     next(self._order), message))
+        self._pending.setdefault(tick, []).append(
+            (due, stable_id_key(sender), sequence, next(self._order), message))
         return True
 
     def in_range(self, sender_position, own_position):
@@ -85,15 +97,24 @@ class Receiver:
 
     def deliver(self, tick):
         """Return the messages due by `tick` that the Inbox accepts, in arrival order."""
-        accepted = []
-        queue, offer, step = self._queue, self.inbox.offer_fields, self.schedule.step
-        while queue and queue[0][0] <= tick:
-            arrival, _, _, sequence, _, message = heapq.heappop(queue)
-            # Judged at its own arrival tick, however late the caller asks (the ROS agent asks
-            # only at ticks with work), so staleness is the same in both transports.
-            if offer(message.sender, sequence, message.stamp, arrival * step):
-                accepted.append(message)
-        return accepted
+        arrivals = sorted(t for t in self._pending if t <= tick)
+        if not arrivals:
+            return []
+        ticks = [t for t in arrivals for _ in self._pending[t]]
+        copies = [copy for t in arrivals for copy in self._pending.pop(t)]
+        dues, keys, sequences, heard, messages = zip(*copies)
+        sequence = np.empty(len(copies), dtype=object)  # Python ints: any size
+        sequence[:] = sequences
+        order = arrival_order(np.array(ticks), np.array(dues, dtype=float),
+                              np.array(keys, dtype=np.uint64), sequence, np.array(heard))
+        messages = [messages[k] for k in order]
+        # Judged at its own arrival tick, however late the caller asks (the ROS agent asks only
+        # at ticks with work), so staleness is the same in both transports.
+        step = self.schedule.step
+        taken = self.inbox.offer_many([m.sender for m in messages], sequence[order].tolist(),
+                                      [m.stamp for m in messages],
+                                      [ticks[k] * step for k in order])
+        return [message for message, ok in zip(messages, taken) if ok]
 
     def counts(self):
         """Return this receiver's counts: heard (in range), lost, delivered, dropped by reason."""
@@ -131,10 +152,11 @@ class ReceiverBank:
 
     The in-process engine hears all copies of a tick's messages in one call (`hear_many`) and
     takes out what is due in one call per tick (`deliver`). Per copy it does what Receiver.accept
-    and Receiver.deliver (with Inbox.offer_fields) do: the same arrival tick, the same stale,
-    duplicate and out-of-order drops, the same counts and the same message last accepted from
-    each sender (tests feed both the same copies), without a Python step per copy: a dense swarm
-    has tens of thousands of copies per simulated second.
+    and Receiver.deliver do, with the same code for the rules: the arrival tick
+    (Schedule.arrival_ticks), the order (arrival_order), the future, stale, duplicate and
+    out-of-order drops (datalink.judge_copies); so the same counts and the same message last
+    accepted from each sender (a test still feeds both the same copies), without a Python step
+    per copy: a dense swarm has tens of thousands of copies per simulated second.
 
     Every member both sends and receives (the engine's agents; the cooperative aircraft). What a
     member has accepted is kept as the latest message of each sender (`mailbox(member)`, what an
@@ -156,7 +178,8 @@ class ReceiverBank:
         self.lost = np.zeros(count, dtype=np.int64)
         self.accepted = np.zeros(count, dtype=np.int64)
         self.drops = {reason: np.zeros(count, dtype=np.int64) for reason in DROP_REASONS}
-        self.last_sequence = np.full((count, count), -1, dtype=np.int64)  # receiver, sender
+        self.last_sequence = np.zeros((count, count), dtype=np.int64)  # receiver, sender
+        self.has_last = np.zeros((count, count), dtype=bool)  # last_sequence holds one
         self.latest = np.full((count, count), None, dtype=object)  # receiver, sender: message
         self.slot = {member: k for k, member in enumerate(self.members)}
         self._pending = {}  # arrival tick -> [copies: dict of arrays, the message objects too]
@@ -198,8 +221,9 @@ class ReceiverBank:
         tick = self.schedule.arrival_ticks(stamp, due)
         objects = np.empty(len(messages), dtype=object)
         objects[:] = messages
-        copies = {'receiver': receivers[keep], 'sender': senders[keep], 'stamp': stamp,
-                  'due': due, 'sequence': sequences[keep], 'order': order[keep],
+        copies = {'receiver': receivers[keep], 'sender': senders[keep],
+                  'sender_key': self.sender_keys[senders[keep]], 'stamp': stamp, 'due': due,
+                  'sequence': sequences[keep], 'order': order[keep],
                   'message': objects[message_index[keep]], 'tick': tick}
         for arrival in np.unique(tick).tolist():
             chosen = tick == arrival
@@ -216,46 +240,21 @@ class ReceiverBank:
             return 0
         chunks = [chunk for t in sorted(arrivals) for chunk in self._pending.pop(t)]
         copies = {name: np.concatenate([c[name] for c in chunks]) for name in chunks[0]}
-        # Receiver's heap order (tick, due, sender key, sequence, heard order), per receiver and
-        # sender: the Inbox's state is per sender, so senders never affect each other.
-        ordering = np.lexsort((copies['order'], copies['sequence'], copies['due'],
-                               copies['tick'], copies['sender'], copies['receiver']))
+        ordering = arrival_order(copies['tick'], copies['due'], copies['sender_key'],
+                                 copies['sequence'], copies['order'])
         copies = {n: v[ordering] for n, v in copies.items()}
         receiver, sender, sequence = copies['receiver'], copies['sender'], copies['sequence']
-        now = copies['tick'] * self.step
-        future = copies['stamp'] > now + TIME_TOLERANCE
-        stale = ~future & (now - copies['stamp'] > self.max_age)
-        valid = ~(future | stale)
-        # The Inbox accepts a copy when its sequence exceeds the last accepted from that sender;
-        # the last accepted is the running maximum of the valid copies before it (a valid copy
-        # it rejects is never above that maximum), starting from what was accepted before.
-        group_start = np.ones(len(receiver), dtype=bool)
-        group_start[1:] = (receiver[1:] != receiver[:-1]) | (sender[1:] != sender[:-1])
-        group = np.cumsum(group_start) - 1
-        span = int(sequence.max(initial=0)) + 2
-        before = self.last_sequence[receiver, sender]
-        shifted = np.where(valid, sequence, -1) + 1 + group * span  # >= group * span
-        running = np.maximum.accumulate(shifted) - group * span - 1  # inclusive, per group
-        previous = np.empty_like(running)
-        previous[1:] = running[:-1]
-        previous[group_start] = -1
-        last = np.maximum(previous, before)
-        accepted = valid & (sequence > last)
-        duplicate = valid & (sequence == last)
-        out_of_order = valid & (sequence < last)
         count = len(self.members)
-        for reason, mask in (('future', future), ('stale', stale), ('duplicate', duplicate),
-                             ('out_of_order', out_of_order)):
-            self.drops[reason] += np.bincount(receiver[mask], minlength=count)
-        self.accepted += np.bincount(receiver[accepted], minlength=count)
-        # Within a (receiver, sender) run the accepted sequences rise: its last accepted copy is
-        # the one the receiver keeps.
-        kept = np.flatnonzero(accepted)
-        if len(kept):
-            kept = kept[np.append(group[kept][1:] != group[kept][:-1], True)]
-            self.last_sequence[receiver[kept], sender[kept]] = sequence[kept]
-            self.latest[receiver[kept], sender[kept]] = copies['message'][kept]
-        return int(accepted.sum())
+        fates, kept = judge_copies(
+            receiver * count + sender, sequence, copies['stamp'], copies['tick'] * self.step,
+            self.last_sequence[receiver, sender], self.has_last[receiver, sender], self.max_age)
+        for reason in JUDGED:
+            self.drops[reason] += np.bincount(receiver[fates[reason]], minlength=count)
+        self.accepted += np.bincount(receiver[fates['accepted']], minlength=count)
+        self.last_sequence[receiver[kept], sender[kept]] = sequence[kept]
+        self.has_last[receiver[kept], sender[kept]] = True
+        self.latest[receiver[kept], sender[kept]] = copies['message'][kept]
+        return int(fates['accepted'].sum())
 
     def mailbox(self, member):
         """Return a read-only view {sender id: latest accepted message} of one member's."""
