@@ -602,6 +602,10 @@ def test_truth_enu_is_consistent_with_heading_and_velocity(heading_deg, directio
     np.testing.assert_allclose(flight.enu_from_ned(d[dyn.X_NORTH:dyn.X_DOWN + 1]), velocity[0],
                                atol=1e-9)
     np.testing.assert_allclose(rates[0], 0.0, atol=1e-12)
+    # The kernels' swap is the same frame change as flight's matrix (up to the sign of zeros).
+    assert dyn.swap_enu_ned(*d[dyn.X_NORTH:dyn.X_DOWN + 1]) == pytest.approx(
+        tuple(flight.enu_from_ned(d[dyn.X_NORTH:dyn.X_DOWN + 1])), abs=0.0)
+    assert flight.flu_from_frd(flight.flu_from_frd([0.1, 0.2, 0.3])).tolist() == [0.1, 0.2, 0.3]
 
 
 def test_truth_enu_converts_body_rates_and_a_banked_attitude():

@@ -152,6 +152,16 @@ def bank_of(rotation):
     return math.atan2(rotation[7], rotation[8])
 
 
+@register_jitable(inline='always')
+def swap_enu_ned(x, y, z):
+    """Return the NED (north, east, down) of ENU (east, north, up) components, and vice versa.
+
+    The swap of the horizontal axes with z flipped is its own inverse; floats or arrays, m or
+    m/s. The kernels' and the agents' (flight.enu_from_ned is the same as a matrix product).
+    """
+    return y, x, -z
+
+
 @numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
 def _clip(value, low, high):
     return min(max(value, low), high)
@@ -474,9 +484,8 @@ def fly_positions(states, commands, params, dt, points, out):
     for k in range(points):
         step_rk4(states, commands, params, dt, 1)
         for i in range(states.shape[0]):
-            out[i, k, 0] = states[i, X_EAST]
-            out[i, k, 1] = states[i, X_NORTH]
-            out[i, k, 2] = -states[i, X_DOWN]
+            out[i, k, 0], out[i, k, 1], out[i, k, 2] = swap_enu_ned(
+                states[i, X_NORTH], states[i, X_EAST], states[i, X_DOWN])
 
 
 @numba.njit(cache=True, error_model='numpy', fastmath=True)

@@ -17,7 +17,7 @@ from . import dynamics as dyn
 
 # NED <-> ENU swaps the horizontal axes and flips z; FRD <-> FLU flips y and z.
 _ENU_FROM_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-_FRD_FROM_FLU = np.diag([1.0, -1.0, -1.0])
+_FLU_SIGNS = np.array([1.0, -1.0, -1.0])
 DEFAULT_MAX_BANK = math.radians(60.0)  # rad: bank limit of a commanded heading change
 
 
@@ -48,13 +48,22 @@ def quaternion_ned_from_euler(bank, pitch, heading):
 
 
 def enu_from_ned(vectors):
-    """Convert (..., 3) NED vectors to ENU."""
+    """Convert (..., 3) NED vectors to ENU.
+
+    A matrix product, not dynamics.swap_enu_ned: the two differ in the sign of zeros (a level
+    flight's vertical velocity is +0.0 here, -0.0 there), and the recorded truth keeps its bits.
+    """
     return np.asarray(vectors) @ _ENU_FROM_NED.T
 
 
 def ned_from_enu(vectors):
     """Convert (..., 3) ENU vectors to NED."""
     return np.asarray(vectors) @ _ENU_FROM_NED.T  # the swap is its own inverse
+
+
+def flu_from_frd(vectors):
+    """Convert (..., 3) body FRD vectors (velocities, rates) to FLU, and FLU to FRD."""
+    return np.asarray(vectors) * _FLU_SIGNS
 
 
 def _orientation_enu_flu(quat_ned):
@@ -84,7 +93,7 @@ def truth_enu(states):
     velocity_body = states[:, dyn.X_U:dyn.X_W + 1]
     velocity_ned = rotation_ned_frd.apply(velocity_body)
     orientation = _orientation_enu_flu(quat_ned)
-    rates_flu = states[:, dyn.X_P:dyn.X_R + 1] * np.array([1.0, -1.0, -1.0])
+    rates_flu = flu_from_frd(states[:, dyn.X_P:dyn.X_R + 1])
     position = enu_from_ned(states[:, dyn.X_NORTH:dyn.X_DOWN + 1])
     return position, enu_from_ned(velocity_ned), orientation, rates_flu
 
