@@ -304,7 +304,9 @@ def test_activation_exactly_when_pmr_crosses_the_threshold(lag_allowance):
 
 def test_masd_is_dsd_plus_both_spans():
     """MASD = DSD + the two wing spans (eq. 9): 19.2 + 10.4 + 10.4 = 40 m."""
-    assert make_agent().masd(10.4) == pytest.approx(40.0)
+    from fwca_core.algorithm_config import masd
+    assert make_agent().masd(10.4) == pytest.approx(40.0) == masd(19.2, 10.4, 10.4)
+    assert masd(19.2, 10.4, 3.0) == make_agent().masd(3.0)  # the agent's is algorithm_config's
 
 
 def test_message_carries_cones_tag_and_sender():

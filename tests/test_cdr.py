@@ -4,7 +4,14 @@ import math
 
 import pytest
 
-from fwca_core.cdr import encode_aircraft_state, encode_odometry, encode_string
+from fwca_core.cdr import (
+    encode_aircraft_state,
+    encode_odometry,
+    encode_string,
+    nanoseconds_of,
+    seconds_of,
+    split_stamp,
+)
 
 rclpy_serialization = pytest.importorskip('rclpy.serialization')
 
@@ -57,3 +64,5 @@ def test_stamps_split_without_float_drift():
     stamp = rclpy_serialization.deserialize_message(data, Odometry).header.stamp
     assert stamp.sec == 0 and stamp.nanosec == 700_000_000
     assert math.isclose(stamp.nanosec * 1e-9, 0.7)
+    assert split_stamp(1234.5) == (1234, 500_000_000) and nanoseconds_of(70 * 0.01) == 7 * 10 ** 8
+    assert seconds_of(*split_stamp(12.34)) == pytest.approx(12.34, abs=1e-12)

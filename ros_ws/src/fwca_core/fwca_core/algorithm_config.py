@@ -279,6 +279,14 @@ class _ConfigChecker(Checker):
 
 
 
+def masd(dsd_m, span_a_m, span_b_m):
+    """Return the minimum acceptable separation distance of two aircraft, m (paper eq. 9).
+
+    MASD = DSD + the two wing spans, summed in that order.
+    """
+    return dsd_m + span_a_m + span_b_m
+
+
 def with_scenario_surveillance(algorithm, scenario):
     """Return the algorithm config with the scenario's surveillance noise, when it sets one."""
     if scenario.surveillance_noise is None:

@@ -22,7 +22,7 @@ import numpy as np
 
 from . import paths
 from .airframe import airframe_path, available_airframes, load_airframe
-from .algorithm_config import load_algorithm_config
+from .algorithm_config import load_algorithm_config, masd
 from .encounters import (
     choose,
     encounter_document,
@@ -386,7 +386,7 @@ def judge(engine, result, scenario, algorithm):
     spans = dict(zip(result.ids, engine.spans))
     dsd = engine.dsd
     worst = min(pairs, key=lambda p: p['min_distance'])
-    nmac = any(p['min_distance'] < dsd + spans[p['a']] + spans[p['b']] for p in pairs)
+    nmac = any(p['min_distance'] < masd(dsd, spans[p['a']], spans[p['b']]) for p in pairs)
     collision = any(p['min_distance'] < 0.5 * (spans[p['a']] + spans[p['b']]) for p in pairs)
     senses = _maneuver_senses(algorithm)
     switches = reversals = 0

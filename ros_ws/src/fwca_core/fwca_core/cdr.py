@@ -33,10 +33,20 @@ class _Buffer:
         self.data.extend(blob)
 
 
+def nanoseconds_of(seconds):
+    """Return a time in seconds as integer nanoseconds (MCAP log times, stamps)."""
+    return round(seconds * 1e9)
+
+
 def split_stamp(seconds):
     """Return (sec, nanosec) of a time in seconds, as builtin_interfaces/Time holds it."""
-    nanoseconds = round(seconds * 1e9)
+    nanoseconds = nanoseconds_of(seconds)
     return nanoseconds // 1_000_000_000, nanoseconds % 1_000_000_000
+
+
+def seconds_of(sec, nanosec):
+    """Return the time in seconds of a builtin_interfaces/Time's (sec, nanosec)."""
+    return sec + nanosec * 1e-9
 
 
 def encode_odometry(stamp_s, frame_id, child_frame_id, position, orientation_xyzw,

@@ -93,17 +93,19 @@ def load_run(mcap_path, config_dir=None):
     :param mcap_path: the run's run.mcap
     :param config_dir: config/ folder with airframes/ and algorithm.yaml (default: the project's)
     """
+    from .algorithm_config import masd
     metadata = read_metadata(mcap_path)
     tracks = read_truth(mcap_path, metadata.get('aircraft'))
     events = sorted(read_json_topic(mcap_path, EVENTS_TOPIC), key=lambda e: (e['t'], e['id']))
     spans, dsd = _spans_and_dsd(metadata, tracks.ids, config_dir)
+    widest = max(spans.values())  # the MASD of the widest type: the line every pair is held to
     avoidance = metadata.get('avoidance')
     return RunData(
         scenario=metadata.get('scenario', Path(mcap_path).stem), ids=list(tracks.ids),
         times=tracks.times, positions=tracks.positions, events=events,
         pairs=pairwise_minima(tracks.ids, tracks.times, tracks.positions),
         safe_distance=float(metadata.get('safe_distance', 0.0)), dsd=dsd,
-        masd=dsd + 2.0 * max(spans.values()), avoidance=avoidance)
+        masd=masd(dsd, widest, widest), avoidance=avoidance)
 
 
 def aircraft_colours(count):

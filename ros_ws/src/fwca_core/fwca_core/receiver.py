@@ -11,7 +11,7 @@ import itertools
 
 import numpy as np
 
-from .datalink import DROP_REASONS, Inbox, judge_copies, JUDGED, stable_id_key
+from .datalink import DROP_REASONS, Inbox, judge_copies, JUDGED, stable_id_key, TIME_TOLERANCE
 
 
 def arrival_order(ticks, dues, sender_keys, sequences, heard_order):
@@ -59,7 +59,7 @@ class Receiver:
         if not self.inbox.knows(sender):
             self.inbox.reject('unknown_sender')
             return False
-        if not np.isfinite(stamp) or stamp > now + 1e-9:
+        if not np.isfinite(stamp) or stamp > now + TIME_TOLERANCE:
             self.inbox.reject('future' if np.isfinite(stamp) else 'malformed')
             return False
         distance = float(np.linalg.norm(np.asarray(sender_position) - np.asarray(own_position)))

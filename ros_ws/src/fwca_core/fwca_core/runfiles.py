@@ -10,16 +10,12 @@ import json
 
 from mcap.writer import CompressionType, Writer
 
-from .cdr import encode_odometry, encode_string
+from .cdr import encode_odometry, encode_string, nanoseconds_of
 from .recording import DATALINK_STATS_SUFFIX, DECISIONS_TOPIC, EVENTS_TOPIC, RUN_METADATA
 from .schemas import schema_text, type_hash
 
 ODOMETRY = 'nav_msgs/msg/Odometry'
 STRING = 'std_msgs/msg/String'
-
-
-def _nanoseconds(seconds):
-    return round(seconds * 1e9)
 
 
 def write_recording(result, metadata, path):
@@ -54,7 +50,7 @@ def write_recording(result, metadata, path):
             timed.append((d['t'], 2, 0, ('decision', d)))
         timed.sort(key=lambda item: item[:3])
         for t, _, _, item in timed:
-            stamp = _nanoseconds(t)
+            stamp = nanoseconds_of(t)
             if item[0] == 'truth':
                 _, k, n, aircraft_id = item
                 data = encode_odometry(
@@ -67,7 +63,7 @@ def write_recording(result, metadata, path):
             writer.add_message(channel_id=channel_id, log_time=stamp, publish_time=stamp,
                                data=data, sequence=sequence)
             sequence += 1
-        end = _nanoseconds(result.times[-1]) if len(result.times) else 0
+        end = nanoseconds_of(result.times[-1]) if len(result.times) else 0
         for aircraft_id, counts in result.datalink_by_receiver.items():
             writer.add_message(channel_id=stats_channels[aircraft_id], log_time=end,
                                publish_time=end, data=encode_string(json.dumps(counts)),

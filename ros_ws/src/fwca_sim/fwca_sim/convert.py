@@ -10,6 +10,7 @@ from fwca_msgs.msg import AircraftCommand, DatalinkMessage, Tick
 import numpy as np
 
 from fwca_core.agent import TrajectoryMessage
+from fwca_core.cdr import seconds_of
 from fwca_core.flight import AutopilotCommand
 from fwca_core.modules import Snapshot
 
@@ -105,7 +106,7 @@ def peek_datalink(raw):
         position = struct.unpack_from('<3d', data, offset + 8)
     except (struct.error, UnicodeDecodeError) as error:
         raise MalformedMessageError(str(error)) from None
-    return sec + nanosec * 1e-9, sender, sequence, np.array(position)
+    return seconds_of(sec, nanosec), sender, sequence, np.array(position)
 
 
 def trajectory_message(msg, maneuver_ids, points):
@@ -133,7 +134,7 @@ def trajectory_message(msg, maneuver_ids, points):
     if msg.wing_span <= 0.0 or (msg.tag and msg.tag not in maneuver_ids) or \
             (msg.active and msg.active not in msg.maneuvers):
         raise MalformedMessageError('bad tag, active maneuver or span')
-    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    stamp = seconds_of(msg.header.stamp.sec, msg.header.stamp.nanosec)
     return TrajectoryMessage(
         msg.sender, int(msg.sequence), stamp, tuple(msg.maneuvers),
         positions.reshape(count, points, 3), msg.tag, msg.active, float(msg.wing_span),
