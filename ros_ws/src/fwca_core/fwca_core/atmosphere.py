@@ -15,7 +15,8 @@ TROPOPAUSE_ALTITUDE = 11000.0  # m
 _DENSITY_EXPONENT = GRAVITY / (LAPSE_RATE * GAS_CONSTANT_AIR) - 1.0
 
 # The formulas below are plain Python, so that loading a file costs no numba import; dynamics
-# compiles this same text into its kernels (register_jitable there).
+# compiles this same text into its kernels (register_jitable there). numba's on-disk cache is
+# keyed on dynamics.py alone: after editing them, delete fwca_core/__pycache__/*.nbi.
 
 
 def temperature_ratio(altitude_m):

@@ -125,6 +125,10 @@ for _formula in (temperature_ratio, log_density_ratio):
     register_jitable(inline='always')(_formula)
 
 
+# (The kernels' cache is keyed on this file: an edit of atmosphere.py's formulas needs the
+# fwca_core/__pycache__/*.nbi files deleted.)
+
+
 @register_jitable(inline='always')
 def rotation_ned_from_frd(q0, q1, q2, q3):
     """Return the rotation matrix body FRD -> NED of a scalar-first quaternion, row-major.
