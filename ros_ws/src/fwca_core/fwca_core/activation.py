@@ -12,13 +12,9 @@ threshold and the new one improves the PMR by `switch_gain`.
 
 from dataclasses import dataclass, field
 
+from .algorithm_config import masd
 from .evaluation import common_grid, pad_matrix
 from .flight import AutopilotCommand
-
-
-def masd(dsd, own_span, other_span):
-    """Return MASD = DSD + the two wing spans, m (eq. 9)."""
-    return dsd + own_span + other_span
 
 
 @dataclass

@@ -16,7 +16,8 @@ outgoing messages). What the aircraft knows is one belief.Belief; the modules, o
 import numpy as np
 
 from . import dynamics as dyn
-from .activation import Activation, masd
+from .activation import Activation
+from .algorithm_config import masd
 from .belief import Belief, TrajectoryMessage
 from .evaluation import Choice, choose
 from .generation import generate
@@ -177,5 +178,6 @@ def own_kinematics(state):
     values = state.tolist()  # plain floats: numpy scalars cost more than the arithmetic
     rotation = dyn.rotation_ned_from_frd(*values[dyn.X_Q0:dyn.X_Q3 + 1])
     north, east, down = dyn.ned_from_frd(rotation, *values[dyn.X_U:dyn.X_W + 1])
-    position = np.array([values[dyn.X_EAST], values[dyn.X_NORTH], -values[dyn.X_DOWN]])
-    return position, np.array([east, north, -down]), dyn.bank_of(rotation), float(position[2])
+    position = np.array(dyn.swap_enu_ned(*values[dyn.X_NORTH:dyn.X_DOWN + 1]))
+    return (position, np.array(dyn.swap_enu_ned(north, east, down)), dyn.bank_of(rotation),
+            float(position[2]))

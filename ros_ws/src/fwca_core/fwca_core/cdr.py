@@ -39,10 +39,20 @@ class _Buffer:
         self.data.extend(blob)
 
 
+def nanoseconds_of(seconds: float) -> int:
+    """Return a time in seconds as integer nanoseconds (MCAP log times, stamps)."""
+    return round(seconds * 1e9)
+
+
 def split_stamp(seconds: float) -> tuple[int, int]:
     """Return (sec, nanosec) of a time in seconds, as builtin_interfaces/Time holds it."""
-    nanoseconds = round(seconds * 1e9)
+    nanoseconds = nanoseconds_of(seconds)
     return nanoseconds // 1_000_000_000, nanoseconds % 1_000_000_000
+
+
+def seconds_of(sec: int, nanosec: int) -> float:
+    """Return the time in seconds of a builtin_interfaces/Time's (sec, nanosec)."""
+    return sec + nanosec * 1e-9
 
 
 def encode_odometry(stamp_s: float, frame_id: str, child_frame_id: str, position: Vector,

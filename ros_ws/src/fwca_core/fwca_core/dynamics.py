@@ -125,6 +125,10 @@ for _formula in (temperature_ratio, log_density_ratio):
     register_jitable(inline='always')(_formula)
 
 
+# (The kernels' cache is keyed on this file: an edit of atmosphere.py's formulas needs the
+# fwca_core/__pycache__/*.nbi files deleted.)
+
+
 @register_jitable(inline='always')
 def rotation_ned_from_frd(q0, q1, q2, q3):
     """Return the rotation matrix body FRD -> NED of a scalar-first quaternion, row-major.
@@ -150,6 +154,16 @@ def ned_from_frd(rotation, u, v, w):
 def bank_of(rotation):
     """Return the Euler bank angle, rad, of a rotation_ned_from_frd matrix."""
     return math.atan2(rotation[7], rotation[8])
+
+
+@register_jitable(inline='always')
+def swap_enu_ned(x, y, z):
+    """Return the NED (north, east, down) of ENU (east, north, up) components, and vice versa.
+
+    The swap of the horizontal axes with z flipped is its own inverse; floats or arrays, m or
+    m/s. The kernels' and the agents' (flight.enu_from_ned is the same as a matrix product).
+    """
+    return y, x, -z
 
 
 @numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
@@ -474,9 +488,8 @@ def fly_positions(states, commands, params, dt, points, out):
     for k in range(points):
         step_rk4(states, commands, params, dt, 1)
         for i in range(states.shape[0]):
-            out[i, k, 0] = states[i, X_EAST]
-            out[i, k, 1] = states[i, X_NORTH]
-            out[i, k, 2] = -states[i, X_DOWN]
+            out[i, k, 0], out[i, k, 1], out[i, k, 2] = swap_enu_ned(
+                states[i, X_NORTH], states[i, X_EAST], states[i, X_DOWN])
 
 
 @numba.njit(cache=True, error_model='numpy', fastmath=True)

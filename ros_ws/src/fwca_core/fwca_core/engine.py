@@ -26,6 +26,7 @@ from . import dynamics as dyn
 from .airframe import P_WING_SPAN
 from .algorithm_config import load_algorithm_config, with_scenario_surveillance
 from .datalink import channel_config_for, DatalinkChannel
+from .flight import flu_from_frd
 from .receiver import ReceiverBank, total_counts
 from .scenario import dsd_of
 from .schedule import Schedule
@@ -160,8 +161,7 @@ class Engine:
                 samples['v'].append(truth.velocity)
                 samples['q'].append(truth.orientation)
                 samples['w'].append(truth.angular_velocity)
-                samples['b'].append(self.world.states[:, dyn.X_U:dyn.X_W + 1]
-                                    * np.array([1.0, -1.0, -1.0]))
+                samples['b'].append(flu_from_frd(self.world.states[:, dyn.X_U:dyn.X_W + 1]))
             if tick == self.total_ticks:
                 break
             if self.agents:

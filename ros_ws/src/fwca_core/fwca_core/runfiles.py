@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 from mcap.writer import CompressionType, Writer
 
-from .cdr import encode_odometry, encode_string
+from .cdr import encode_odometry, encode_string, nanoseconds_of
 from .recording import DATALINK_STATS_SUFFIX, DECISIONS_TOPIC, EVENTS_TOPIC, RUN_METADATA
 from .schemas import schema_text, type_hash
 
@@ -21,10 +21,6 @@ if TYPE_CHECKING:
 
 ODOMETRY = 'nav_msgs/msg/Odometry'
 STRING = 'std_msgs/msg/String'
-
-
-def _nanoseconds(seconds):
-    return round(seconds * 1e9)
 
 
 def write_recording(result: 'EngineResult', metadata: dict, path: str | os.PathLike) -> None:
@@ -59,7 +55,7 @@ def write_recording(result: 'EngineResult', metadata: dict, path: str | os.PathL
             timed.append((d['t'], 2, 0, ('decision', d)))
         timed.sort(key=lambda item: item[:3])
         for t, _, _, item in timed:
-            stamp = _nanoseconds(t)
+            stamp = nanoseconds_of(t)
             if item[0] == 'truth':
                 _, k, n, aircraft_id = item
                 data = encode_odometry(
@@ -72,7 +68,7 @@ def write_recording(result: 'EngineResult', metadata: dict, path: str | os.PathL
             writer.add_message(channel_id=channel_id, log_time=stamp, publish_time=stamp,
                                data=data, sequence=sequence)
             sequence += 1
-        end = _nanoseconds(result.times[-1]) if len(result.times) else 0
+        end = nanoseconds_of(result.times[-1]) if len(result.times) else 0
         for aircraft_id, counts in result.datalink_by_receiver.items():
             writer.add_message(channel_id=stats_channels[aircraft_id], log_time=end,
                                publish_time=end, data=encode_string(json.dumps(counts)),

@@ -254,7 +254,7 @@ class AgentNode(Node):
         waiting = []
         for item in self.unheard:
             stamp, sender, sequence, position, raw = item
-            if sender not in self.receiver.inbox.known_senders:
+            if not self.receiver.inbox.knows(sender):
                 self.receiver.reject('unknown_sender')
                 continue
             tick = self.schedule.delivery_tick(stamp)

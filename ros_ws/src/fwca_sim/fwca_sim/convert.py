@@ -11,6 +11,7 @@ from fwca_msgs.msg import AircraftCommand, DatalinkMessage, Tick
 import numpy as np
 
 from fwca_core.belief import TrajectoryMessage
+from fwca_core.cdr import seconds_of, split_stamp
 from fwca_core.flight import AutopilotCommand
 from fwca_core.tick import OwnState, Picture
 
@@ -19,8 +20,8 @@ MAX_DATALINK_BYTES = 64 * 1024  # a real message of 3 x 50 points is about 5 KB
 
 def stamp_of(seconds):
     """Return a builtin_interfaces/Time for a simulated time in seconds."""
-    nanoseconds = round(seconds * 1e9)
-    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+    sec, nanosec = split_stamp(seconds)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 class MalformedMessageError(ValueError):
@@ -114,7 +115,7 @@ def peek_datalink(raw):
         position = struct.unpack_from('<3d', data, offset + 8)
     except (struct.error, UnicodeDecodeError) as error:
         raise MalformedMessageError(str(error)) from None
-    return sec + nanosec * 1e-9, sender, sequence, np.array(position)
+    return seconds_of(sec, nanosec), sender, sequence, np.array(position)
 
 
 def trajectory_message(msg, maneuver_ids, points):
@@ -142,7 +143,7 @@ def trajectory_message(msg, maneuver_ids, points):
     if msg.wing_span <= 0.0 or (msg.tag and msg.tag not in maneuver_ids) or \
             (msg.active and msg.active not in msg.maneuvers):
         raise MalformedMessageError('bad tag, active maneuver or span')
-    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    stamp = seconds_of(msg.header.stamp.sec, msg.header.stamp.nanosec)
     return TrajectoryMessage(
         msg.sender, int(msg.sequence), stamp, tuple(msg.maneuvers),
         positions.reshape(count, points, 3), msg.tag, msg.active, float(msg.wing_span),

@@ -31,6 +31,7 @@ from tf2_msgs.msg import TFMessage
 from fwca_core import dynamics as dyn
 from fwca_core.algorithm_config import load_algorithm_config
 from fwca_core.cdr import encode_aircraft_state, encode_odometry
+from fwca_core.flight import flu_from_frd
 from fwca_core.paths import config_dir as default_config_dir
 from fwca_core.scenario import load_scenario
 from fwca_core.schedule import Schedule
@@ -172,7 +173,7 @@ class WorldNode(Node):
             self.publish_viewer_topics(truth, stamp, self.samples // TF_EVERY)
         states = self.world.states
         # Odometry's twist is in the child frame: body FLU (the dynamics' body axes are FRD).
-        body_velocity = states[:, dyn.X_U:dyn.X_W + 1] * (1.0, -1.0, -1.0)
+        body_velocity = flu_from_frd(states[:, dyn.X_U:dyn.X_W + 1])
         for i, aircraft_id in enumerate(self.world.ids):
             self.truth_pubs[i].publish(encode_odometry(
                 truth.time, 'map', f'{aircraft_id}/base_link', truth.position[i],
