@@ -14,7 +14,7 @@ import subprocess
 import sys
 import time
 
-from fwca_core.airframe import ConfigError
+from fwca_core.errors import ConfigError
 from fwca_core.paths import config_dir, project_root, scenarios_dir
 
 DEFAULT_SCENARIO = 'eight_aircraft'

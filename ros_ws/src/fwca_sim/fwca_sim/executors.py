@@ -44,7 +44,7 @@ def node_main(make_node, work, args=None):
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from fwca_core.airframe import ConfigError
+    from fwca_core.errors import ConfigError
 
     rclpy.init(args=args)
     node = None
