@@ -9,12 +9,13 @@ from typing import TYPE_CHECKING
 
 from ..errors import ConfigError
 from .base import AircraftSetup, NoParameters, Strategy
+from .mvp import MVPStrategy
 from .paper import PaperStrategy
 
 if TYPE_CHECKING:
     from ..algorithm_config import AlgorithmConfig
 
-REGISTRY: dict[str, type[Strategy]] = {cls.name: cls for cls in (PaperStrategy,)}
+REGISTRY: dict[str, type[Strategy]] = {cls.name: cls for cls in (PaperStrategy, MVPStrategy)}
 DEFAULT_STRATEGY = 'paper'
 
 
