@@ -87,17 +87,28 @@ def read_truth(path, ids=None):
     return TruthTracks(list(ids), times, positions)
 
 
-def wall_time_span(path):
-    """Return the span of a recording's log times (last minus first), s.
+WORLD_STATUS_TOPIC = '/world/status'  # std_msgs/String, JSON: the world's start and end (any
+# namespace: matched as a suffix)
 
-    In a graph recording log times are wall times, so this is the flight's wall time; the
+
+def wall_time_span(path):
+    """Return the wall time a graph's flight took, s.
+
+    The world's own measure, in its `finished` status (from its first simulated step to its
+    last); a recording without one (a run that failed) gives the span of its messages' publish
+    times, which the recorder stamps with the wall clock (log times are simulated times). The
     in-process engine's recordings carry theirs as the metadata `flight_wall_time` instead.
     """
+    statuses = read_json_topics(path, lambda topic: topic.endswith(WORLD_STATUS_TOPIC))
+    for _, document in statuses:
+        if document.get('event') == 'finished' and 'wall_time' in document:
+            return float(document['wall_time'])
+    first = last = None
     with open(path, 'rb') as stream:
-        statistics = make_reader(stream).get_summary().statistics
-    if statistics is None or statistics.message_count == 0:
-        return 0.0
-    return (statistics.message_end_time - statistics.message_start_time) / 1e9
+        for _, _, message in make_reader(stream).iter_messages():
+            first = message.publish_time if first is None else min(first, message.publish_time)
+            last = message.publish_time if last is None else max(last, message.publish_time)
+    return 0.0 if first is None else (last - first) / 1e9
 
 
 EVENTS_TOPIC = '/avoidance/events'  # std_msgs/String, one JSON event (activation, recovery...)

@@ -9,6 +9,7 @@ topic that appears later is picked up within `discovery_period`.
 import importlib
 import json
 import signal
+import struct
 import sys
 import time
 
@@ -29,14 +30,15 @@ from .executors import node_main
 RECORDING_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                            reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.VOLATILE)
-OFFERED_QOS_YAML = (
-    '- history: 1\n  depth: 0\n  reliability: 1\n  durability: 2\n'
-    '  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n'
-    '  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n'
-    '  liveliness: 1\n  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n'
-    '  avoid_ros_namespace_conventions: false\n')
 IGNORED_TOPICS = {'/rosout', '/parameter_events'}
 END_WAIT_S = 30.0  # s after the world's end: the longest wait for what it says was sent
+# Types whose CDR begins with a builtin_interfaces/Time (a std_msgs/Header's stamp, or Clock's
+# clock): their log time is that stamp. Any other message is logged at the latest /clock.
+STAMPED_TYPES = {
+    'rosgraph_msgs/msg/Clock', 'nav_msgs/msg/Odometry', 'nav_msgs/msg/Path',
+    'geometry_msgs/msg/PoseStamped', 'fwca_msgs/msg/AircraftState',
+    'fwca_msgs/msg/AircraftCommand', 'fwca_msgs/msg/Tick', 'fwca_msgs/msg/DatalinkMessage',
+    'fwca_msgs/msg/MissedDeadline'}
 
 
 def message_class(type_name):
@@ -77,6 +79,9 @@ class RecorderNode(Node):
         self.writer.add_metadata(RUN_METADATA,
                                  {key: json.dumps(value) for key, value in document.items()})
         self.channels = {}
+        self.stamped = set()  # channels whose messages carry their simulated time first
+        self.clock_channels = set()
+        self.clock_ns = 0  # the latest simulated time on /clock, ns
         self.datalink_topic = self.resolve_topic_name(topics.DATALINK.name)
         self.status_topic = self.resolve_topic_name(topics.WORLD_STATUS.name)
         self.schemas = {}
@@ -102,10 +107,14 @@ class RecorderNode(Node):
                 name=type_name, encoding='ros2msg', data=schema_text(type_name).encode())
         channel_id = self.writer.register_channel(
             topic=topic, message_encoding='cdr', schema_id=self.schemas[type_name],
-            metadata={'offered_qos_profiles': OFFERED_QOS_YAML,
+            metadata={'offered_qos_profiles': self.offered_qos(topic),
                       'topic_type_hash': type_hash(type_name)})
         self.channels[topic] = channel_id
         self.sequences[channel_id] = 0
+        if type_name in STAMPED_TYPES:
+            self.stamped.add(channel_id)
+        if type_name == 'rosgraph_msgs/msg/Clock':
+            self.clock_channels.add(channel_id)
         if topic.endswith(DATALINK_STATS_SUFFIX):
             self.stats_channels[channel_id] = topic.removesuffix(
                 DATALINK_STATS_SUFFIX).rpartition('/')[2]
@@ -113,6 +122,14 @@ class RecorderNode(Node):
             message_class(type_name), topic,
             lambda data, channel_id=channel_id: self.write(channel_id, data), RECORDING_QOS,
             raw=True)
+
+    def offered_qos(self, topic):
+        """Return the offered-QoS YAML of a topic: the graph's declaration, else a publisher's."""
+        declared = topics.declared(topic, self.get_namespace())
+        if declared is not None:
+            return topics.qos_yaml(declared.qos)
+        publishers = self.get_publishers_info_by_topic(topic)
+        return topics.qos_yaml(publishers[0].qos_profile if publishers else RECORDING_QOS)
 
     def discover(self):
         """Subscribe to every topic that appeared since the last look."""
@@ -125,7 +142,11 @@ class RecorderNode(Node):
                 self.get_logger().warning(f'not recording {topic}: {error}')
 
     def write(self, channel_id, data):
-        """Write one message's CDR bytes, stamped with the wall-clock receive time.
+        """Write one message's CDR bytes: log time simulated, publish time the wall clock's.
+
+        As rosbag2 records with use_sim_time, so that every viewer plays a recording at the
+        flight's true pace: a stamped message is logged at its own stamp, any other at the
+        latest /clock. The publish time is the wall-clock receive time.
 
         The MCAP sequence counts the channel's messages from 1. (The EventsExecutor, which the
         recorder needs to keep up, hands over no publisher sequence numbers; completeness is
@@ -135,7 +156,13 @@ class RecorderNode(Node):
             return
         now = time.time_ns()
         self.sequences[channel_id] += 1
-        self.writer.add_message(channel_id=channel_id, log_time=now, data=bytes(data),
+        log_time = self.clock_ns
+        if channel_id in self.stamped and len(data) >= 12:
+            sec, nanosec = struct.unpack_from('<iI', data, 4)  # after the encapsulation
+            log_time = max(0, sec * 1_000_000_000 + nanosec)
+            if channel_id in self.clock_channels:
+                self.clock_ns = max(self.clock_ns, log_time)
+        self.writer.add_message(channel_id=channel_id, log_time=log_time, data=bytes(data),
                                 publish_time=now, sequence=self.sequences[channel_id])
         self.last_write = time.monotonic()
         if channel_id == self.channels.get(self.datalink_topic):

@@ -82,6 +82,37 @@ def shared(node, topic: Topic) -> str:
     return f'{parent}/{topic.name}'
 
 
+def declared(name: str, namespace: str = '/') -> Topic | None:
+    """Return the GRAPH Topic a resolved name is (in a graph at `namespace`), or None."""
+    prefix = namespace.rstrip('/') + '/'
+    relative = name[len(prefix):] if name.startswith(prefix) else None
+    for topic in GRAPH:
+        if topic.name.startswith('/'):
+            if name == topic.name:
+                return topic
+        elif relative is not None:
+            head, _, tail = topic.name.partition('{id}/')
+            if not head and '{id}' in topic.name:
+                parts = relative.split('/', 1)
+                if len(parts) == 2 and parts[1] == tail:
+                    return topic
+            elif relative == topic.name:
+                return topic
+    return None
+
+
+def qos_yaml(profile: QoSProfile) -> str:
+    """Return the offered-QoS YAML rosbag2 stores in a channel's metadata, for one profile."""
+    infinite = '    sec: 2147483647\n    nsec: 4294967295\n'
+    depth = 0 if profile.history == HistoryPolicy.KEEP_ALL else profile.depth
+    return (f'- history: {int(profile.history)}\n  depth: {depth}\n'
+            f'  reliability: {int(profile.reliability)}\n'
+            f'  durability: {int(profile.durability)}\n'
+            f'  deadline:\n{infinite}  lifespan:\n{infinite}  liveliness: 1\n'
+            f'  liveliness_lease_duration:\n{infinite}'
+            '  avoid_ros_namespace_conventions: false\n')
+
+
 def recorded(aircraft_ids, agent_ids) -> list[str]:
     """Return the recorder's start list, 'name:pkg/msg/Type', relative to the graph namespace."""
     entries = []
