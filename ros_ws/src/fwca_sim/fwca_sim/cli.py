@@ -52,11 +52,6 @@ def load_or_exit(path):
         sys.exit(EXIT_BAD_INPUT)
 
 
-def _graph_topics(scenario, agents):
-    from .topics import recorded
-    return recorded(scenario.aircraft_ids, agents)
-
-
 def run_metadata(scenario, options):
     """Return the metadata a recording carries so that `report` needs nothing else."""
     return {
@@ -101,26 +96,18 @@ def command_run(options):
           f'agents, {scenario.duration} s, {world_mode}) -> {out}', flush=True)
     metadata = run_metadata(scenario, options)
     metadata.update(engine='ros2 graph', agents=agents, world_mode=world_mode)
-    processes = [launcher.Process('recorder', 'recorder', {
-        'output': str(mcap_path), 'topics': _graph_topics(scenario, agents),
-        'metadata': json.dumps(metadata), 'stop_when_quiet': 1.0}, out, env)]
-    for aircraft_id in agents:
-        processes.append(launcher.Process(f'agent_{aircraft_id}', 'agent', {
-            'id': aircraft_id, 'scenario_file': str(scenario.source),
-            'config_dir': str(config_dir()), 'mode': world_mode,
-            'seed': -1 if options.seed is None else options.seed,
-            'latency': -1.0 if options.latency is None else options.latency,
-            'jitter': -1.0 if options.jitter is None else options.jitter,
-            'loss': -1.0 if options.loss is None else options.loss,
-            'agent_count': len(agents), 'wait_for_recorders': 1,
-            **({'strategy': options.strategy} if options.strategy else {}),
-            **_agent_params(options)},
-            out, env, namespace=f'/{aircraft_id}'))
-    world = launcher.Process('world', 'world', {
-        'scenario_file': str(scenario.source), 'config_dir': str(config_dir()),
-        'real_time_factor': rate, 'wait_for_subscribers': 1, 'mode': world_mode,
-        'agents': agents or ['']}, out, env)
-    processes.append(world)
+    overrides = {
+        'seed': -1 if options.seed is None else options.seed,
+        'latency': -1.0 if options.latency is None else options.latency,
+        'jitter': -1.0 if options.jitter is None else options.jitter,
+        'loss': -1.0 if options.loss is None else options.loss,
+        **({'strategy': options.strategy} if options.strategy else {}),
+        **_agent_params(options)}
+    processes = [launcher.Process(node.name, node.executable, node.parameters, out, env,
+                                  namespace=node.namespace)
+                 for node in launcher.graph_plan(scenario, config_dir(), agents, world_mode,
+                                                 rate, mcap_path, metadata, overrides)]
+    world = processes[-1]
     monitor = Monitor(env.get('ROS_DOMAIN_ID')).start()
     try:
         died = launcher.wait_any(processes, lambda: world.poll() is not None)

@@ -4,6 +4,8 @@ Every child gets SIGTERM if this process dies (PR_SET_PDEATHSIG), so none outliv
 """
 
 import ctypes
+from dataclasses import dataclass
+import json
 import os
 from pathlib import Path
 import signal
@@ -11,6 +13,44 @@ import subprocess
 import time
 
 PR_SET_PDEATHSIG = 1
+
+
+@dataclass(frozen=True)
+class NodePlan:
+    """One process of the graph: its name, executable (lib/fwca_sim), parameters, namespace."""
+
+    name: str
+    executable: str
+    parameters: dict
+    namespace: str | None = None
+
+
+def graph_plan(scenario, config_dir, agents, world_mode, rate, recording, metadata,
+               agent_overrides=None):
+    """Return the NodePlans of a run: recorder, one agent per id, world (start in that order).
+
+    The one description of the graph: `tools/fwca run` starts it as processes, and
+    `ros2 launch fwca_sim swarm.launch.py` as launch_ros Nodes.
+
+    :param agents: the ids of the aircraft that fly an agent
+    :param world_mode: lockstep, realtime or unpaced; rate: the world's real-time factor
+    :param recording: the MCAP file to write; metadata: its fwca_run record (a dict)
+    :param agent_overrides: further agent parameters (seed, latency, strategy...)
+    """
+    from .topics import recorded
+    plan = [NodePlan('recorder', 'recorder', {
+        'output': str(recording), 'topics': recorded(scenario.aircraft_ids, agents),
+        'metadata': json.dumps(metadata), 'stop_when_quiet': 1.0})]
+    for aircraft_id in agents:
+        plan.append(NodePlan(f'agent_{aircraft_id}', 'agent', {
+            'id': aircraft_id, 'scenario_file': str(scenario.source),
+            'config_dir': str(config_dir), 'mode': world_mode, 'agent_count': len(agents),
+            'wait_for_recorders': 1, **(agent_overrides or {})}, f'/{aircraft_id}'))
+    plan.append(NodePlan('world', 'world', {
+        'scenario_file': str(scenario.source), 'config_dir': str(config_dir),
+        'real_time_factor': rate, 'wait_for_subscribers': 1, 'mode': world_mode,
+        'agents': list(agents) or ['']}))
+    return plan
 
 
 def executables_dir():

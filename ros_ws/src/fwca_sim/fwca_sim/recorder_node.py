@@ -50,8 +50,8 @@ def message_class(type_name):
 class RecorderNode(Node):
     """Subscribes raw to topics and writes each message's CDR bytes to MCAP."""
 
-    def __init__(self):
-        super().__init__('recorder')
+    def __init__(self, **node_options):
+        super().__init__('recorder', **node_options)
         output = self._declare('output', 'run.mcap', 'MCAP file to write')
         start_topics = self._declare('topics', [''],
                                      'topics to subscribe at start, as name:pkg/msg/T')

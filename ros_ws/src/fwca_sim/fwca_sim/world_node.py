@@ -53,8 +53,8 @@ STATE_FIELDS = [dyn.Y_AIRSPEED, dyn.Y_ALPHA, dyn.Y_BETA, dyn.Y_LOAD_FACTOR, dyn.
 class WorldNode(Node):
     """ROS wrapper of fwca_core.world.World."""
 
-    def __init__(self):
-        super().__init__('world')
+    def __init__(self, **node_options):
+        super().__init__('world', **node_options)
         self.scenario_file = self._declare('scenario_file', '', 'scenario YAML file to fly')
         config = self._declare('config_dir', str(default_config_dir()),
                                'folder holding airframes/ and algorithm.yaml')
