@@ -206,3 +206,19 @@ def test_strategy_parameters_are_checked_by_their_dataclass():
     assert caught.value.problems == ['strategies.t.gain: must be <= 2, got 3',
                                      'strategies.t.steps: must be an integer, got 1.5',
                                      'strategies.t.other: unknown parameter; known: gain, steps']
+
+
+def test_parameters_from_refuses_a_dataclass_class():
+    """parameters_from wants an instance: a dataclass class (or a non-dataclass) is a TypeError."""
+    from dataclasses import dataclass
+
+    from fwca_core.parameters import parameters_from
+
+    @dataclass(frozen=True)
+    class Tuning:
+        gain: float = 1.0
+
+    with pytest.raises(TypeError, match='defaults must be a dataclass instance'):
+        parameters_from(Tuning, {}, 'x')
+    with pytest.raises(TypeError, match='defaults must be a dataclass instance'):
+        parameters_from(object(), {}, 'x')

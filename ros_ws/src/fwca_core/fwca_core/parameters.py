@@ -9,7 +9,7 @@ through `parameters_from`.
 
 from dataclasses import dataclass, fields, is_dataclass, replace
 import math
-from typing import Any, cast
+from typing import Any
 
 from .errors import ConfigError
 
@@ -78,7 +78,7 @@ def parameters_from(defaults: Any, mapping: dict | None, where: str) -> Any:
     Raise ConfigError naming `where`, the field and the problem, for every unknown key and
     every bad value at once.
     """
-    if not is_dataclass(defaults):
+    if not is_dataclass(defaults) or isinstance(defaults, type):
         raise TypeError('defaults must be a dataclass instance')
     mapping = {} if mapping is None else mapping
     if not isinstance(mapping, dict):
@@ -99,5 +99,4 @@ def parameters_from(defaults: Any, mapping: dict | None, where: str) -> Any:
                 int(value) if spec.type is int else value)
     if problems:
         raise ConfigError(problems)
-    # is_dataclass also passes a dataclass type, which replace() refuses (reported, not fixed)
-    return replace(cast(Any, defaults), **values)
+    return replace(defaults, **values)
