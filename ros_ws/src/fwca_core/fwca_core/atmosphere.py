@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 GRAVITY = 9.80665  # m/s^2, standard gravity
 SEA_LEVEL_DENSITY = 1.225  # kg/m^3
@@ -19,13 +20,13 @@ _DENSITY_EXPONENT = GRAVITY / (LAPSE_RATE * GAS_CONSTANT_AIR) - 1.0
 # keyed on dynamics.py alone: after editing them, delete fwca_core/__pycache__/*.nbi.
 
 
-def temperature_ratio(altitude_m):
+def temperature_ratio(altitude_m: float) -> float:
     """Return T / T0 of the ISA troposphere at an altitude, m (float), clamped to 0-11 km."""
     clamped = min(max(altitude_m, 0.0), TROPOPAUSE_ALTITUDE)
     return 1.0 - LAPSE_RATE * clamped / SEA_LEVEL_TEMPERATURE
 
 
-def log_density_ratio(altitude_m):
+def log_density_ratio(altitude_m: float) -> float:
     """Return ln(rho / rho0) at an altitude in metres (float): the kernels' form of the density.
 
     The dynamics exponentiate it twice (density, and the thrust lapse rho^k), so they take the
@@ -35,18 +36,18 @@ def log_density_ratio(altitude_m):
     return _DENSITY_EXPONENT * math.log(temperature_ratio(altitude_m))
 
 
-def air_density(altitude_m):
+def air_density(altitude_m: ArrayLike) -> float | NDArray[np.float64]:
     """Return ISA air density in kg/m^3 at a geometric altitude in metres (float or array).
 
     Altitudes are clamped to [0, 11000] m: the model is the troposphere only.
     """
     try:
-        ratio = temperature_ratio(altitude_m)
+        ratio = temperature_ratio(altitude_m)  # type: ignore[arg-type]  # an array raises here
     except (TypeError, ValueError):  # an array: element by element, the same arithmetic
         ratio = np.vectorize(temperature_ratio, otypes=[float])(altitude_m)
     return SEA_LEVEL_DENSITY * ratio ** _DENSITY_EXPONENT
 
 
-def density_ratio(altitude_m):
+def density_ratio(altitude_m: ArrayLike) -> float | NDArray[np.float64]:
     """Return rho / rho0 at an altitude in metres."""
     return air_density(altitude_m) / SEA_LEVEL_DENSITY

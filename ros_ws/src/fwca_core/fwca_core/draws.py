@@ -13,11 +13,13 @@ Array functions (`uniforms`, `normals`) and scalar ones on Python ints and float
 (`scalar_uniform`, `scalar_normal`, without numpy's per-call cost) give the same draws.
 """
 
+from collections.abc import Iterable, Sequence
 import functools
 import hashlib
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 MASK64 = (1 << 64) - 1
 # splitmix64 (Steele, Lea & Flood 2014; Vigna's public-domain reference): the Weyl increment is
@@ -65,7 +67,8 @@ def _mix(z):
     return z ^ (z >> _SHIFT_31)
 
 
-def uniforms(seed, first, second, third, stream=0):
+def uniforms(seed: int, first: ArrayLike, second: ArrayLike, third: ArrayLike,
+             stream: ArrayLike = 0) -> NDArray[np.float64]:
     """Return uniform floats in [0, 1) with 53 random bits, one per (first, second, third) word.
 
     The seed and then each word (first, second, third, stream) is absorbed in turn as
@@ -90,7 +93,7 @@ def _scalar_mix(z):
     return z ^ (z >> 31)
 
 
-def scalar_uniform(seed, words, stream=0):
+def scalar_uniform(seed: int, words: Iterable[int], stream: int = 0) -> float:
     """Return uniforms(seed, *words, stream) of one triple of words, with Python ints."""
     gamma = int(GOLDEN_GAMMA)
     h = _scalar_mix(((int(seed) & MASK64) + gamma) & MASK64)
@@ -99,7 +102,8 @@ def scalar_uniform(seed, words, stream=0):
     return (h >> 11) * float(UNIT_53)
 
 
-def normals(seed, first, second, third, streams):
+def normals(seed: int, first: ArrayLike, second: ArrayLike, third: ArrayLike,
+            streams: tuple[int, int]) -> NDArray[np.float64]:
     """Return standard normal draws (Box-Muller) from the uniforms of two streams.
 
     :param streams: (radius stream, angle stream); the other arguments as uniforms()'s
@@ -110,7 +114,7 @@ def normals(seed, first, second, third, streams):
     return radius * np.cos(2.0 * math.pi * uniforms(seed, first, second, third, angle_stream))
 
 
-def scalar_normal(seed, words, streams):
+def scalar_normal(seed: int, words: Sequence[int], streams: Iterable[int]) -> float:
     """Return normals() of one triple of words, with Python ints and floats."""
     radius_u, angle_u = (scalar_uniform(seed, words, stream) for stream in streams)
     return math.sqrt(-2.0 * math.log1p(-radius_u)) * math.cos(2.0 * math.pi * angle_u)

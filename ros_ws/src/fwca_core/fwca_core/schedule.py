@@ -6,15 +6,20 @@ engine and the ROS graph use this class, so they run the same modules at the sam
 """
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .datalink import TIME_TOLERANCE
+
+if TYPE_CHECKING:
+    from .algorithm_config import AlgorithmConfig
 
 MODULES = ('threat_management', 'generation', 'prediction', 'evaluation', 'activation')
 
 
-def ticks_per(rate_hz, step_s):
+def ticks_per(rate_hz: float, step_s: float) -> int:
     """Return how many world steps make one period of a module running at `rate_hz`."""
     return max(1, round(1.0 / (rate_hz * step_s)))
 
@@ -22,7 +27,7 @@ def ticks_per(rate_hz, step_s):
 class Schedule:
     """Module periods in world steps, from an AlgorithmConfig."""
 
-    def __init__(self, algorithm):
+    def __init__(self, algorithm: 'AlgorithmConfig') -> None:
         self.step = algorithm.integration_step_s
         rates = {
             'threat_management': algorithm.threat_rate_hz,
@@ -34,19 +39,19 @@ class Schedule:
         self.periods = {name: ticks_per(rate, self.step) for name, rate in rates.items()}
         self.sample_period = ticks_per(algorithm.truth_rate_hz, self.step)
 
-    def due(self, tick):
+    def due(self, tick: int) -> list[str]:
         """Return the modules due at a tick, in the order they run."""
         return [name for name in MODULES if tick % self.periods[name] == 0]
 
-    def time(self, tick):
+    def time(self, tick: int) -> float:
         """Return the simulated time of a tick, s."""
         return tick * self.step
 
-    def delivery_tick(self, due_time):
+    def delivery_tick(self, due_time: float) -> int:
         """Return the first tick at or after a delivery time, s."""
         return max(0, math.ceil((due_time - TIME_TOLERANCE) / self.step - 1e-9))
 
-    def arrival_ticks(self, stamps, due_times):
+    def arrival_ticks(self, stamps: ArrayLike, due_times: ArrayLike) -> NDArray[np.int64]:
         """Return the ticks datalink copies sent at `stamps` and due at `due_times` arrive (s).
 
         The delivery tick, but never the tick a copy was sent at (that tick's modules have run):

@@ -5,14 +5,18 @@ per (seed, aircraft, axis, tick): the same for every observer and every transpor
 picture like a radar track.
 """
 
+from collections.abc import Iterable
+
 import numpy as np
+from numpy.typing import NDArray
 
 from .draws import normals, stable_id_key
 
 NOISE_STREAMS = (3, 4)  # the noise's Box-Muller radius and angle (draws.py lists every stream)
 
 
-def surveillance_positions(positions, ids, seed, tick, noise_m):
+def surveillance_positions(positions: NDArray[np.float64], ids: Iterable[str], seed: int,
+                           tick: int, noise_m: float) -> NDArray[np.float64]:
     """Return what surveillance reports of every aircraft's position: truth, maybe noisy.
 
     :param positions: (N, 3) m ENU, the true positions, in the order of `ids`
