@@ -8,8 +8,10 @@ types is one array, indexed by the `P_*` constants below.
 from dataclasses import dataclass, fields
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 import yaml
 
 from .atmosphere import air_density, GRAVITY
@@ -61,24 +63,24 @@ class Airframe:
     max_speed: float
 
     @property
-    def induced_drag_factor(self):
+    def induced_drag_factor(self) -> float:
         """K in CD = CD0 + k CL^2, from the aspect ratio and Oswald efficiency."""
         aspect_ratio = self.wing_span ** 2 / self.wing_area
         return 1.0 / (math.pi * self.oswald_efficiency * aspect_ratio)
 
-    def stall_speed(self, altitude_m, load_factor=1.0):
+    def stall_speed(self, altitude_m: float, load_factor: float = 1.0) -> float:
         """Return the speed in m/s below which `load_factor` needs more than CLmax."""
         rho = air_density(altitude_m)
         lift_per_dynamic_pressure = rho * self.wing_area * self.cl_max
         return math.sqrt(2.0 * load_factor * self.mass * GRAVITY / lift_per_dynamic_pressure)
 
-    def max_load_factor(self, speed_mps, altitude_m):
+    def max_load_factor(self, speed_mps: float, altitude_m: float) -> float:
         """Return the largest normal load factor CLmax allows at a speed and altitude."""
         dynamic_pressure = 0.5 * air_density(altitude_m) * speed_mps ** 2
         return dynamic_pressure * self.wing_area * self.cl_max / (self.mass * GRAVITY)
 
     @property
-    def vector(self):
+    def vector(self) -> NDArray[np.float64]:
         """The parameters as a float64 array indexed by the module's `P_*` constants."""
         values = [getattr(self, name) for name in PARAMETER_NAMES]
         values.append(self.induced_drag_factor)
@@ -182,7 +184,7 @@ def _flatten(document, layout, where, path, problems, out):
         out[name] = value
 
 
-def load_airframe(path):
+def load_airframe(path: str | Path) -> Airframe:
     """Load and validate one airframe YAML file; raise ConfigError naming file, field, problem."""
     path = Path(path)
     try:
@@ -191,7 +193,8 @@ def load_airframe(path):
         raise ConfigError([f'{path}: cannot read: {error.strerror}']) from None
     except yaml.YAMLError as error:
         raise ConfigError([f'{path}: not valid YAML: {error}']) from None
-    problems, values = [], {}
+    problems: list[str] = []
+    values: dict[str, Any] = {}
     _flatten(document, _LAYOUT, str(path), '', problems, values)
     for name in _POSITIVE:
         if name in values and values[name] <= 0.0:
@@ -203,11 +206,11 @@ def load_airframe(path):
     return Airframe(**values)
 
 
-def airframe_path(config_dir, airframe_type):
+def airframe_path(config_dir: str | Path, airframe_type: str) -> Path:
     """Return the YAML path of an airframe type under a config directory."""
     return Path(config_dir) / 'airframes' / f'{airframe_type}.yaml'
 
 
-def available_airframes(config_dir):
+def available_airframes(config_dir: str | Path) -> list[str]:
     """Return the sorted airframe type names found under a config directory."""
     return sorted(p.stem for p in (Path(config_dir) / 'airframes').glob('*.yaml'))

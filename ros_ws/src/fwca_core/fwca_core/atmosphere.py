@@ -1,6 +1,8 @@
 """International Standard Atmosphere, troposphere (below 11 km): the one home of its formulas."""
 
+from collections.abc import Sequence
 import math
+from typing import Any, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -36,6 +38,12 @@ def log_density_ratio(altitude_m: float) -> float:
     return _DENSITY_EXPONENT * math.log(temperature_ratio(altitude_m))
 
 
+@overload
+def air_density(altitude_m: float) -> float: ...
+@overload
+def air_density(altitude_m: NDArray[Any] | Sequence[float]) -> NDArray[np.float64]: ...
+
+
 def air_density(altitude_m: ArrayLike) -> float | NDArray[np.float64]:
     """Return ISA air density in kg/m^3 at a geometric altitude in metres (float or array).
 
@@ -48,6 +56,13 @@ def air_density(altitude_m: ArrayLike) -> float | NDArray[np.float64]:
     return SEA_LEVEL_DENSITY * ratio ** _DENSITY_EXPONENT
 
 
-def density_ratio(altitude_m: ArrayLike) -> float | NDArray[np.float64]:
+@overload
+def density_ratio(altitude_m: float) -> float: ...
+@overload
+def density_ratio(altitude_m: NDArray[Any] | Sequence[float]) -> NDArray[np.float64]: ...
+
+
+def density_ratio(altitude_m: float | NDArray[Any] | Sequence[float]
+                  ) -> float | NDArray[np.float64]:
     """Return rho / rho0 at an altitude in metres."""
     return air_density(altitude_m) / SEA_LEVEL_DENSITY

@@ -6,10 +6,12 @@ a state's quaternion, which the compiled kernels need too, is dynamics.rotation_
 (with ned_from_frd and bank_of), plain Python that the kernels compile.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
@@ -17,6 +19,7 @@ from . import dynamics as dyn
 
 # NED <-> ENU swaps the horizontal axes and flips z; FRD <-> FLU flips y and z.
 _ENU_FROM_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+Floats = NDArray[np.float64]  # an array of floats
 _FLU_SIGNS = np.array([1.0, -1.0, -1.0])
 DEFAULT_MAX_BANK = math.radians(60.0)  # rad: bank limit of a commanded heading change
 
@@ -41,13 +44,13 @@ class AutopilotCommand:
     max_bank: float = DEFAULT_MAX_BANK
 
 
-def quaternion_ned_from_euler(bank, pitch, heading):
+def quaternion_ned_from_euler(bank: float, pitch: float, heading: float) -> Floats:
     """Return the scalar-first quaternion body FRD -> NED of aerospace Euler angles (rad)."""
     x, y, z, w = Rotation.from_euler('ZYX', [heading, pitch, bank]).as_quat()
     return np.array([w, x, y, z])
 
 
-def enu_from_ned(vectors):
+def enu_from_ned(vectors: ArrayLike) -> Floats:
     """Convert (..., 3) NED vectors to ENU.
 
     A matrix product, not dynamics.swap_enu_ned: the two differ in the sign of zeros (a level
@@ -56,12 +59,12 @@ def enu_from_ned(vectors):
     return np.asarray(vectors) @ _ENU_FROM_NED.T
 
 
-def ned_from_enu(vectors):
+def ned_from_enu(vectors: ArrayLike) -> Floats:
     """Convert (..., 3) ENU vectors to NED."""
     return np.asarray(vectors) @ _ENU_FROM_NED.T  # the swap is its own inverse
 
 
-def flu_from_frd(vectors):
+def flu_from_frd(vectors: ArrayLike) -> Floats:
     """Convert (..., 3) body FRD vectors (velocities, rates) to FLU, and FLU to FRD."""
     return np.asarray(vectors) * _FLU_SIGNS
 
@@ -81,7 +84,7 @@ def _orientation_enu_flu(quat_ned):
     return out
 
 
-def truth_enu(states):
+def truth_enu(states: Floats) -> tuple[Floats, Floats, Floats, Floats]:
     """Return (position ENU m, velocity ENU m/s, quaternion xyzw FLU->ENU, body rates FLU rad/s).
 
     :param states: (N, STATE_SIZE) dynamics states
@@ -98,7 +101,8 @@ def truth_enu(states):
     return position, enu_from_ned(velocity_ned), orientation, rates_flu
 
 
-def command_row(command, state, params, speed=None):
+def command_row(command: AutopilotCommand, state: Floats, params: Floats,
+                speed: float | None = None) -> tuple[Floats, Floats]:
     """Return the dynamics command row for an AutopilotCommand, and the state it resets.
 
     A maneuver starts rolling from the bank of the moment (X_ROLL_TO_GO) and, for 'maintain',
@@ -133,7 +137,8 @@ def command_row(command, state, params, speed=None):
     return row, new_state
 
 
-def present_load_factor(state, params, speed=None, iterations=6):
+def present_load_factor(state: Floats, params: Floats, speed: float | None = None,
+                        iterations: int = 6) -> float:
     """Return the load factor (g) that a maneuver holding the present one ('maintain') asks for.
 
     The load factor of a state depends on its elevator (CL_de), and the elevator on the command,
@@ -147,7 +152,7 @@ def present_load_factor(state, params, speed=None, iterations=6):
     row = np.zeros((1, dyn.COMMAND_SIZE))
     row[0, dyn.C_MODE] = dyn.MODE_MANEUVER
     if speed is None:
-        speed = np.linalg.norm(state[dyn.X_U:dyn.X_W + 1])
+        speed = np.linalg.norm(state[dyn.X_U:dyn.X_W + 1])  # type: ignore[assignment]  # np.float64
     row[0, dyn.C_SPEED] = speed
     states, prm = state[None, :], params[None, :]
 
@@ -165,7 +170,9 @@ def present_load_factor(state, params, speed=None, iterations=6):
     return float(high)
 
 
-def trim(params, position_enu, heading, horizontal_speed, climb_rate=0.0, bank=0.0):
+def trim(params: Floats, position_enu: Floats | Sequence[float], heading: float,
+         horizontal_speed: float, climb_rate: float = 0.0,
+         bank: float = 0.0) -> tuple[Floats, Floats]:
     """Return (state, command row) of steady straight flight: every derivative but position zero.
 
     :param params: airframe vector (Airframe.vector)
@@ -208,7 +215,7 @@ def trim(params, position_enu, heading, horizontal_speed, climb_rate=0.0, bank=0
     return state, command
 
 
-def hold_command_of(row):
+def hold_command_of(row: Floats) -> AutopilotCommand:
     """Return the AutopilotCommand 'hold' that a dynamics hold row (a plan) encodes."""
     return AutopilotCommand(mode='hold', heading=float(row[dyn.C_HEADING]),
                             altitude=float(row[dyn.C_ALTITUDE]),

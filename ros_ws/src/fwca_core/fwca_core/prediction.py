@@ -9,19 +9,28 @@ differ from a 0.005 s integration by under 6 cm over 5 s for every style (docs/a
 inside the cones.
 """
 
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from . import dynamics as dyn
 from .flight import AutopilotCommand, command_row
+
+if TYPE_CHECKING:
+    from .algorithm_config import ManeuverStyle
+    from .belief import OwnTrajectories
+
+Floats = NDArray[np.float64]  # an array of floats
 
 PRESENT_MOTION = 'present_motion'  # the one "maneuver" of an aircraft that does not cooperate
 CONTINUE = 'continue'  # the command being flown, unchanged
 RECOVERY = 'recovery'  # back to the original heading and altitude
 
 
-def uncertainty_radius(dt, a, b):
+def uncertainty_radius(dt: float | Floats, a: float, b: float) -> float | Floats:
     """Return the cone radius UD(dt) = a dt^2 + b dt, m (eq. 11); dt in s, a m/s^2, b m/s.
 
     The one home of eq. 11: dt a float or an array; plain Python that evaluation's kernels
@@ -40,7 +49,8 @@ class PredictionRequest:
     command: np.ndarray
 
 
-def maneuver_request(state, params, command_now, style, cruise_speed):
+def maneuver_request(state: Floats, params: Floats, command_now: Floats,
+                     style: 'ManeuverStyle | None', cruise_speed: float) -> PredictionRequest:
     """Return the PredictionRequest of flying `style` from `state` (style None: keep flying).
 
     :param command_now: the command row being flown (for CONTINUE)
@@ -55,14 +65,14 @@ def maneuver_request(state, params, command_now, style, cruise_speed):
     return PredictionRequest(start, params, row)
 
 
-def recovery_request(state, params, hold_row):
+def recovery_request(state: Floats, params: Floats, hold_row: Floats) -> PredictionRequest:
     """Return the PredictionRequest of going back to a hold command row (heading, altitude)."""
     command = AutopilotCommand(mode='hold')
     _, start = command_row(command, state, params)
     return PredictionRequest(start, params, hold_row.copy())
 
 
-def predict(requests, horizon, points):
+def predict(requests: Sequence[PredictionRequest], horizon: float, points: int) -> Floats:
     """Fly every request; return (R, points, 3) ENU positions, m, at dt = step ... horizon.
 
     All requests, of any number of aircraft, are integrated together.
@@ -77,7 +87,8 @@ def predict(requests, horizon, points):
     return out
 
 
-def present_motion(position, velocity, horizon, points):
+def present_motion(position: ArrayLike, velocity: ArrayLike, horizon: float,
+                   points: int) -> Floats:
     """Return (1, points, 3): straight-line extrapolation of a non-cooperative aircraft, m ENU."""
     dt = np.arange(1, points + 1) * (horizon / points)
     return (np.asarray(position, dtype=float)[None, :]
@@ -85,7 +96,9 @@ def present_motion(position, velocity, horizon, points):
 
 
 # ---- module 2 for one aircraft: what to predict, and keeping what was predicted ---------------
-def requests_for(candidates, active, styles, state, params, command_now, plan_row, cruise_speed):
+def requests_for(candidates: Iterable[str], active: str, styles: Mapping[str, 'ManeuverStyle'],
+                 state: Floats, params: Floats, command_now: Floats, plan_row: Floats,
+                 cruise_speed: float) -> list[PredictionRequest]:
     """Return the PredictionRequests of one aircraft now, from its dynamics state.
 
     The candidates (the active maneuver is predicted as it is being flown), then what the
@@ -104,7 +117,8 @@ def requests_for(candidates, active, styles, state, params, command_now, plan_ro
     return requests
 
 
-def keep_predictions(own, time, candidates, active, positions):
+def keep_predictions(own: 'OwnTrajectories', time: float, candidates: Sequence[str], active: str,
+                     positions: Floats) -> None:
     """Store predicted trajectories (R, K, 3) of `requests_for` in a belief.OwnTrajectories."""
     count = len(candidates)
     own.time = time
