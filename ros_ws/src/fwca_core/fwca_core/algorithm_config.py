@@ -10,11 +10,18 @@ from dataclasses import dataclass, field
 import math
 from pathlib import Path
 import re
+from typing import TYPE_CHECKING
 
 from . import paths
 from .errors import ConfigError
 from .parameters import parameter, parameters_from
 from .strict_yaml import Checker, describe, read_yaml
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
+    from .scenario import Scenario
 
 # Maneuver ids are reported in summary.json and on topics; '+' and '-' name the bank direction.
 MANEUVER_ID_PATTERN = re.compile(r'^[A-Za-z][A-Za-z0-9_+-]*$')
@@ -117,34 +124,35 @@ class AlgorithmConfig:
     strategy_parameters: dict = field(default_factory=dict)
 
     @property
-    def prediction_step_s(self):
+    def prediction_step_s(self) -> float:
         """Return the time between two predicted positions, s."""
         return self.prediction_horizon_s / self.prediction_points
 
     @property
-    def maneuver_ids(self):
+    def maneuver_ids(self) -> tuple[str, ...]:
         """Return the maneuver ids in pool order."""
         return tuple(style.id for style in self.maneuvers)
 
-    def maneuver(self, maneuver_id):
+    def maneuver(self, maneuver_id: str) -> ManeuverStyle:
         """Return the ManeuverStyle of an id; raise KeyError for an id not in the pool."""
         for style in self.maneuvers:
             if style.id == maneuver_id:
                 return style
         raise KeyError(maneuver_id)
 
-    def uncertainty_radius(self, dt_s):
+    def uncertainty_radius(self, dt_s: 'float | NDArray[np.float64]'
+                           ) -> 'float | NDArray[np.float64]':
         """Return UD(dt) = a dt^2 + b dt in m for a look-ahead time in s (float or array)."""
         from .prediction import uncertainty_radius  # here: loading a file needs no numba
         return uncertainty_radius(dt_s, self.ud_a, self.ud_b)
 
 
-def default_algorithm_config_path():
+def default_algorithm_config_path() -> Path:
     """Return the project's config/algorithm.yaml."""
     return paths.config_dir() / 'algorithm.yaml'
 
 
-def load_algorithm_config(path=None):
+def load_algorithm_config(path: str | Path | None = None) -> AlgorithmConfig:
     """Load and validate the algorithm's parameters (default: the project's config file).
 
     Raise ConfigError listing every problem found, each naming the file, field and problem.
@@ -338,7 +346,7 @@ class _ConfigChecker(Checker):
 
 
 
-def masd(dsd_m, span_a_m, span_b_m):
+def masd(dsd_m: float, span_a_m: float, span_b_m: float) -> float:
     """Return the minimum acceptable separation distance of two aircraft, m (paper eq. 9).
 
     MASD = DSD + the two wing spans, summed in that order.
@@ -346,7 +354,8 @@ def masd(dsd_m, span_a_m, span_b_m):
     return dsd_m + span_a_m + span_b_m
 
 
-def with_scenario_surveillance(algorithm, scenario):
+def with_scenario_surveillance(algorithm: AlgorithmConfig,
+                               scenario: 'Scenario') -> AlgorithmConfig:
     """Return the algorithm config with the scenario's surveillance noise, when it sets one."""
     if scenario.surveillance_noise is None:
         return algorithm

@@ -5,9 +5,12 @@
 own checker (scenarios, config/algorithm.yaml, campaign specs) builds its dataclasses.
 """
 
+from collections.abc import Iterable
 import difflib
 import math
 import numbers
+from pathlib import Path
+from typing import Any
 
 import yaml
 from yaml.reader import ReaderError
@@ -23,11 +26,11 @@ SEQUENCES = (list, tuple)
 class StrictLoader(yaml.SafeLoader):
     """A SafeLoader that records duplicate mapping keys, which PyYAML silently overwrites."""
 
-    def __init__(self, stream):
+    def __init__(self, stream: bytes | str) -> None:
         super().__init__(stream)
-        self.duplicate_keys = []
+        self.duplicate_keys: list[tuple[Any, int]] = []
 
-    def construct_mapping(self, node, deep=False):
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
         """Build a mapping as SafeLoader does, noting every key seen twice with its line."""
         seen = set()
         for key_node, _ in node.value:
@@ -44,7 +47,7 @@ class StrictLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
-def parse_yaml(data, where):
+def parse_yaml(data: bytes | str, where: str) -> tuple[Any, list[str]]:
     """Parse the bytes of one YAML file strictly; return (document, problems).
 
     `where` names the file in messages. A syntax error, text that is not UTF-8 or more than one
@@ -71,7 +74,7 @@ def parse_yaml(data, where):
     return document, problems
 
 
-def read_yaml(path):
+def read_yaml(path: Path) -> tuple[Any, list[str]]:
     """Read and parse one YAML file strictly; return (document, problems) as parse_yaml does.
 
     Raise ConfigError when the file cannot be read or holds no usable YAML.
@@ -88,12 +91,12 @@ def read_yaml(path):
     return document, problems
 
 
-def join(prefix, key):
+def join(prefix: str, key: object) -> str:
     """Return the field path of `key` under `prefix` ('' at the top level)."""
     return f'{prefix}.{key}' if prefix else str(key)
 
 
-def describe(value):
+def describe(value: object) -> str:
     """Spell a YAML value the way the user wrote it, for 'got ...' in messages."""
     if value is None:
         return 'null'
@@ -108,7 +111,7 @@ def describe(value):
     return repr(value)
 
 
-def looks_numeric(text):
+def looks_numeric(text: str) -> bool:
     """Return whether a string would be a number if it were unquoted."""
     try:
         float(text)
@@ -117,7 +120,7 @@ def looks_numeric(text):
     return True
 
 
-def fmt(number):
+def fmt(number: float) -> str:
     """Spell a number in messages as the user would write it."""
     return f'{number:g}'
 
@@ -125,17 +128,18 @@ def fmt(number):
 class Checker:
     """Collects the problems of one document; the generic shape and range checks."""
 
-    def __init__(self, where, problems=()):
+    def __init__(self, where: str, problems: Iterable[str] = ()) -> None:
         self.where = where
         self.problems = list(problems)
 
-    def report(self, field, problem):
+    def report(self, field: str, problem: str) -> None:
         """Note one problem of one field."""
         self.problems.append(f'{self.where}: {field}: {problem}')
 
     # Each check returns the value, or None after reporting a problem.
 
-    def mapping(self, value, field, required, optional):
+    def mapping(self, value: Any, field: str, required: tuple[str, ...],
+                optional: tuple[str, ...]) -> dict | None:
         """Check a mapping's type and keys; return it, or None if it is not a mapping."""
         if not isinstance(value, dict):
             if value is None and field == 'top level':
@@ -159,7 +163,7 @@ class Checker:
                             'required key is missing')
         return value
 
-    def number(self, value, field):
+    def number(self, value: Any, field: str) -> float | None:
         """Return a finite number as float; bool is not a number, int is accepted."""
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
             hint = ''
@@ -179,7 +183,7 @@ class Checker:
             return None
         return result
 
-    def string(self, value, field):
+    def string(self, value: Any, field: str) -> str | None:
         """Return a string; say so when YAML turned an unquoted word into a boolean."""
         if isinstance(value, str):
             return value
@@ -190,7 +194,8 @@ class Checker:
             self.report(field, f'must be a string, got {describe(value)}')
         return None
 
-    def at_least(self, value, field, low, strict):
+    def at_least(self, value: float | None, field: str, low: float,
+                 strict: bool) -> float | None:
         """Return the value if it is > low (strict) or >= low, else report and return None."""
         if value is None:
             return None
@@ -199,7 +204,8 @@ class Checker:
         self.report(field, f'must be {">" if strict else ">="} {fmt(low)}, got {fmt(value)}')
         return None
 
-    def angle(self, value, field, low, high, closed_low):
+    def angle(self, value: float | None, field: str, low: float, high: float,
+              closed_low: bool) -> float | None:
         """Return an angle in [low, high) (closed_low) or (low, high), else report, None."""
         if value is None:
             return None
@@ -210,12 +216,12 @@ class Checker:
         self.report(field, f'must be in {interval} deg, got {fmt(value)}')
         return None
 
-    def integer(self, value, field, low, high):
+    def integer(self, value: Any, field: str, low: float, high: float) -> int | None:
         """Return an integer in [low, high], else report and return None (bool is no integer)."""
         if isinstance(value, bool) or not isinstance(value, numbers.Integral):
             self.report(field, f'must be an integer, got {describe(value)}')
             return None
-        if not low <= value <= high:
+        if not low <= value <= high:  # type: ignore[operator]  # Integral: no stubbed <=
             self.report(field, f'must be between {low} and {high}, got {value}')
             return None
         return int(value)
