@@ -20,6 +20,7 @@ its family promises, judged on those straight lines (closest approaches solved e
 Otherwise the family's generator draws again from the same stream (deterministic).
 """
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 import math
 import zlib
@@ -74,14 +75,14 @@ class EncounterModel:
     climb_angle: float = 8.0
     envelopes: dict = field(default_factory=dict)
 
-    def speed_range(self, airframe_type, altitude):
+    def speed_range(self, airframe_type: str, altitude: float) -> tuple[float, float]:
         """Return the (lowest, highest) airspeed, m/s, drawn for a type at an altitude, m."""
         airframe = self.envelopes[airframe_type]
         return (STALL_MARGIN * airframe.stall_speed(altitude),
                 MAX_SPEED_FRACTION * airframe.max_speed)
 
 
-def family_sizes(family, low, high):
+def family_sizes(family: str, low: int, high: int) -> list[int]:
     """Return the aircraft counts a family can have within [low, high]."""
     if family == 'formations':
         return [n for n in range(max(low, 4), high + 1) if n % 2 == 0]
@@ -94,12 +95,12 @@ def _key(*parts):
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence(words)))
 
 
-def encounter_id(family, k):
+def encounter_id(family: str, k: int) -> str:
     """Return the `encounter` value of generated encounter k of a family."""
     return f'{family}-{k:06d}'
 
 
-def parse_encounter_id(text):
+def parse_encounter_id(text: object) -> tuple[str, int] | None:
     """Return (family, k) of an `encounter` value, or None when it is not a generated one."""
     family, _, number = str(text).rpartition('-')
     if family in FAMILIES and number.isdigit():
@@ -107,7 +108,7 @@ def parse_encounter_id(text):
     return None
 
 
-def choose(model, seed, k):
+def choose(model: EncounterModel, seed: int, k: int) -> tuple[str, int]:
     """Return (family, aircraft count) of encounter k: weights, then N uniform over the allowed."""
     rng = _key(seed, k, 'choose')
     names = [f for f in FAMILIES if model.families.get(f, 0.0) > 0.0]
@@ -120,7 +121,7 @@ def choose(model, seed, k):
     return family, int(sizes[int(rng.integers(len(sizes)))])
 
 
-def datalink_seed(seed, k):
+def datalink_seed(seed: int, k: int) -> int:
     """Return encounter k's datalink (and surveillance) seed: the same under every condition."""
     return int(_key(seed, k, 'datalink').integers(0, 2 ** 62))
 
@@ -377,7 +378,8 @@ def _aircraft_ids(count):
     return [f'U{i + 1:03d}' for i in range(count)]
 
 
-def encounter_document(model, seed, k, datalink=None, surveillance_noise=None):
+def encounter_document(model: EncounterModel, seed: int, k: int, datalink: Mapping | None = None,
+                       surveillance_noise: float | None = None) -> dict:
     """Return encounter k of a campaign as a scenario document (module docstring).
 
     :param model: an EncounterModel

@@ -12,12 +12,16 @@ import math
 import numbers
 from pathlib import Path
 import re
+from typing import Any, TYPE_CHECKING
 
 from . import paths
 from .airframe import airframe_path, available_airframes, load_airframe
 from .atmosphere import TROPOPAUSE_ALTITUDE
 from .errors import ConfigError
 from .strict_yaml import Checker, describe, fmt, read_yaml, SEQUENCES
+
+if TYPE_CHECKING:
+    from .algorithm_config import AlgorithmConfig
 
 DEFAULT_AIRFRAME = 'paper_uav'
 # Ids become ROS names (/<id>/truth), which must start with a letter and hold only [A-Za-z0-9_].
@@ -103,12 +107,12 @@ class Scenario:
     surveillance_noise: float | None = None
 
     @property
-    def aircraft_ids(self):
+    def aircraft_ids(self) -> tuple[str, ...]:
         """Return the aircraft ids in file order."""
         return tuple(spec.id for spec in self.aircraft)
 
 
-def dsd_of(scenario, algorithm):
+def dsd_of(scenario: Scenario, algorithm: 'AlgorithmConfig') -> float:
     """Return the desired separation distance of a run, m: the scenario's, else the algorithm's.
 
     :param algorithm: an AlgorithmConfig (its dsd_m is the default)
@@ -116,7 +120,7 @@ def dsd_of(scenario, algorithm):
     return scenario.dsd if scenario.dsd is not None else algorithm.dsd_m
 
 
-def load_scenario(path, config_dir=None):
+def load_scenario(path: str | Path, config_dir: str | Path | None = None) -> Scenario:
     """Load and validate one scenario file.
 
     `config_dir` is where the airframes live (default: the project's config/). Raise ScenarioError
@@ -130,7 +134,8 @@ def load_scenario(path, config_dir=None):
     return _build(document, str(path), path, config_dir, problems)
 
 
-def scenario_from_dict(document, source_name, config_dir=None):
+def scenario_from_dict(document: Any, source_name: str | Path,
+                       config_dir: str | Path | None = None) -> Scenario:
     """Validate a scenario given as the mapping a YAML file would hold.
 
     `source_name` stands for the file name in messages and in `Scenario.source`. Raise
