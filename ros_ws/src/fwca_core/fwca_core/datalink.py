@@ -9,12 +9,19 @@ same draws.
 Pure Python + numpy; no ROS import. Times are s (simulated time), probabilities in [0, 1].
 """
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 import math
+from typing import Any, TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .draws import normals, scalar_normal, scalar_uniform, stable_id_key, uniforms
+
+if TYPE_CHECKING:
+    from .algorithm_config import AlgorithmConfig
+    from .scenario import DatalinkConfig
 
 # Independent streams of draws for one message: one uniform each.
 STREAM_LOSS = 0
@@ -43,7 +50,7 @@ class ChannelConfig:
     seed: int = 0
     max_age: float = 1.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not (math.isfinite(self.latency) and self.latency >= 0.0):
             raise ValueError(f'datalink latency must be >= 0 s, got {self.latency}')
         if not (math.isfinite(self.jitter) and self.jitter >= 0.0):
@@ -54,8 +61,9 @@ class ChannelConfig:
             raise ValueError(f'max_age must be > 0 s, got {self.max_age}')
 
     @classmethod
-    def from_datalink(cls, datalink_config, max_age=1.0, latency=None, loss=None, seed=None,
-                      jitter=None):
+    def from_datalink(cls, datalink_config: 'DatalinkConfig | None', max_age: float = 1.0,
+                      latency: float | None = None, loss: float | None = None,
+                      seed: int | None = None, jitter: float | None = None) -> 'ChannelConfig':
         """Build from a scenario's DatalinkConfig (or None), with command-line overrides.
 
         The one place where overrides meet the scenario's values (channel_config_for adds the
@@ -72,7 +80,9 @@ class ChannelConfig:
                    loss=pick(loss, 'loss', 0.0), seed=pick(seed, 'seed', 0), max_age=max_age)
 
 
-def channel_config_for(link, algorithm, seed=None, latency=None, jitter=None, loss=None):
+def channel_config_for(link: 'DatalinkConfig | None', algorithm: 'AlgorithmConfig',
+                       seed: int | None = None, latency: float | None = None,
+                       jitter: float | None = None, loss: float | None = None) -> ChannelConfig:
     """Return a run's ChannelConfig: the scenario's datalink with overrides, the algorithm's age.
 
     :param link: the scenario's DatalinkConfig (scenario.datalink), or None for the defaults
@@ -103,10 +113,11 @@ class DatalinkChannel:
     :param config: a ChannelConfig
     """
 
-    def __init__(self, config):
+    def __init__(self, config: ChannelConfig) -> None:
         self.config = config
 
-    def decide_many(self, sender_keys, receiver_keys, sequences):
+    def decide_many(self, sender_keys: ArrayLike, receiver_keys: ArrayLike,
+                    sequences: ArrayLike) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
         """Decide many deliveries at once (inputs broadcast: ints or integer arrays).
 
         Keys are stable_id_key() values. Returns (delivered: bool array, delay: float array in
@@ -119,7 +130,7 @@ class DatalinkChannel:
         delay = np.maximum(cfg.latency + cfg.jitter * normal, 0.0)
         return delivered, delay
 
-    def decide(self, sender, receiver, sequence):
+    def decide(self, sender: str | int, receiver: str | int, sequence: int) -> Delivery:
         """Decide one delivery; sender and receiver are aircraft ids (or int keys).
 
         Plain-int arithmetic, the same draws as decide_many (tests check it), without numpy's
@@ -142,7 +153,9 @@ def _field(header, name):
 JUDGED = ('future', 'stale', 'duplicate', 'out_of_order')  # the drops of judge_copies
 
 
-def judge_copies(groups, sequences, stamps, nows, last, has_last, max_age):
+def judge_copies(groups: ArrayLike, sequences: NDArray[Any], stamps: NDArray[np.float64],
+                 nows: NDArray[np.float64], last: NDArray[Any], has_last: NDArray[np.bool_],
+                 max_age: float) -> tuple[dict[str, NDArray[np.bool_]], NDArray[np.bool_]]:
     """Apply the inbox rules to copies offered in order: the one implementation of them.
 
     A copy stamped after its `now` (+ TIME_TOLERANCE) is 'future'; one older than max_age
@@ -218,27 +231,29 @@ class Inbox:
     :param config: a ChannelConfig (for max_age)
     """
 
-    def __init__(self, owner_id, known_senders=None, config=None):
+    def __init__(self, owner_id: str, known_senders: Iterable[str] | None = None,
+                 config: ChannelConfig | None = None) -> None:
         self.owner_id = owner_id
         self.known_senders = None if known_senders is None else set(known_senders)
         self.config = config if config is not None else ChannelConfig()
         self.accepted = 0
         self.drops = dict.fromkeys(DROP_REASONS, 0)
-        self.last_sequence = {}  # sender id -> last accepted sequence
+        self.last_sequence: dict[str, int] = {}  # sender id -> last accepted sequence
 
-    def reject(self, reason):
+    def reject(self, reason: str) -> bool:
         """Count one drop for `reason` (one of DROP_REASONS); return False for convenience."""
         if reason not in self.drops:
             raise ValueError(f'unknown drop reason {reason!r}; expected one of {DROP_REASONS}')
         self.drops[reason] += 1
         return False
 
-    def knows(self, sender):
+    def knows(self, sender: str) -> bool:
         """Return whether copies from `sender` may be heard: not the owner, and known if listed."""
         return sender != self.owner_id and (
             self.known_senders is None or sender in self.known_senders)
 
-    def offer_many(self, senders, sequences, stamps, nows):
+    def offer_many(self, senders: Sequence[str], sequences: Sequence[int],
+                   stamps: Sequence[float], nows: Sequence[float]) -> list[bool]:
         """Offer copies in order, by fields (already checked well-formed); return which are taken.
 
         :param senders: ids; sequences: non-negative ints; stamps, nows: s (as offer_fields)
@@ -249,7 +264,7 @@ class Inbox:
         self.drops['unknown_sender'] += len(senders) - len(known)
         if not known:
             return taken
-        group_of = {}
+        group_of: dict[str, int] = {}
         groups = [group_of.setdefault(senders[k], len(group_of)) for k in known]
         last = [self.last_sequence.get(senders[k]) for k in known]
         sequence = np.empty(len(known), dtype=object)  # Python ints: any size
@@ -269,11 +284,11 @@ class Inbox:
             taken[known[j]] = True
         return taken
 
-    def offer_fields(self, sender, sequence, stamp, now):
+    def offer_fields(self, sender: str, sequence: int, stamp: float, now: float) -> bool:
         """Offer one copy by fields (already checked well-formed): offer's checks, unparsed."""
         return self.offer_many([sender], [sequence], [stamp], [now])[0]
 
-    def offer(self, message_header, now):
+    def offer(self, message_header: Any, now: float) -> bool:
         """Return whether to accept a message; count it as accepted or dropped by reason.
 
         :param message_header: has sender (id), sequence (int), stamp (s, simulated time of
@@ -295,11 +310,11 @@ class Inbox:
         return self.offer_fields(sender, sequence, stamp, now)
 
     @property
-    def dropped(self):
+    def dropped(self) -> int:
         """Total messages dropped, all reasons."""
         return sum(self.drops.values())
 
-    def counts(self):
+    def counts(self) -> dict[str, int]:
         """Return a plain dict {accepted, dropped_<reason>...} for logs and summary.json."""
         snapshot = {'accepted': self.accepted}
         snapshot.update({f'dropped_{reason}': n for reason, n in self.drops.items()})
