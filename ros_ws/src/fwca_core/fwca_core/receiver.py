@@ -7,14 +7,22 @@ them with `datalink.judge_copies` (the Receiver through its Inbox), so the draws
 reasons and delivery order are the same in-process and over DDS by construction.
 """
 
+from collections.abc import Iterable, Mapping, Sequence
 import itertools
+from typing import Any, TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .datalink import DROP_REASONS, Inbox, judge_copies, JUDGED, stable_id_key, TIME_TOLERANCE
 
+if TYPE_CHECKING:
+    from .datalink import ChannelConfig, DatalinkChannel
+    from .schedule import Schedule
 
-def arrival_order(ticks, dues, sender_keys, sequences, heard_order):
+
+def arrival_order(ticks: NDArray[Any], dues: NDArray[Any], sender_keys: NDArray[Any],
+                  sequences: NDArray[Any], heard_order: NDArray[Any]) -> NDArray[np.intp]:
     """Return the indices that put copies in the order they are handed over (one rule for both).
 
     By arrival tick, then due time (s), sender key, sequence, and the order they were heard in.
@@ -36,19 +44,22 @@ class Receiver:
     :param range_m: m; a sender further away than this when it sends is not heard
     """
 
-    def __init__(self, owner, channel, known_senders, schedule, range_m):
+    def __init__(self, owner: str, channel: 'DatalinkChannel', known_senders: Iterable[str],
+                 schedule: 'Schedule', range_m: float) -> None:
         self.owner = owner
         self.channel = channel
         self.inbox = Inbox(owner, set(known_senders), channel.config)
         self.schedule = schedule
         self.range_m = range_m
         self.owner_key = stable_id_key(owner)
-        self._pending = {}  # arrival tick -> [(due, sender key, sequence, heard order, message)]
+        # arrival tick -> [(due, sender key, sequence, heard order, message)]
+        self._pending: dict[int, list[tuple]] = {}
         self._order = itertools.count()
         self.heard = 0
         self.lost = 0
 
-    def hear(self, message, sender, sequence, stamp, sender_position, own_position, now):
+    def hear(self, message: Any, sender: str, sequence: int, stamp: float,
+             sender_position: ArrayLike, own_position: ArrayLike, now: float) -> bool:
         """Take one message sent at `stamp` (s); return whether it is on its way.
 
         Checks that need no waiting come first (unknown sender, a stamp after `now`, out of
@@ -71,7 +82,8 @@ class Receiver:
         delivery = self.channel.decide(sender, self.owner, int(sequence))
         return self.accept(message, sender, sequence, stamp, delivery.delivered, delivery.delay)
 
-    def accept(self, message, sender, sequence, stamp, delivered, delay):
+    def accept(self, message: Any, sender: str, sequence: int, stamp: float, delivered: bool,
+               delay: float) -> bool:
         """Take a copy heard in range whose fate the channel has decided; queue it if delivered.
 
         `hear` decides one copy and comes in here (ReceiverBank.hear_many is its array twin).
@@ -86,16 +98,16 @@ class Receiver:
             (due, stable_id_key(sender), sequence, next(self._order), message))
         return True
 
-    def in_range(self, sender_position, own_position):
+    def in_range(self, sender_position: ArrayLike, own_position: ArrayLike) -> bool:
         """Return whether a sender at `sender_position` is within datalink range (m, ENU)."""
         distance = np.linalg.norm(np.asarray(sender_position) - np.asarray(own_position))
         return bool(distance <= self.range_m)
 
-    def reject(self, reason):
+    def reject(self, reason: str) -> None:
         """Count a message the transport found bad (malformed, oversized) as dropped."""
         self.inbox.reject(reason)
 
-    def deliver(self, tick):
+    def deliver(self, tick: int) -> list:
         """Return the messages due by `tick` that the Inbox accepts, in arrival order."""
         arrivals = sorted(t for t in self._pending if t <= tick)
         if not arrivals:
@@ -107,7 +119,7 @@ class Receiver:
         sequence[:] = sequences
         order = arrival_order(np.array(ticks), np.array(dues, dtype=float),
                               np.array(keys, dtype=np.uint64), sequence, np.array(heard))
-        messages = [messages[k] for k in order]
+        messages = [messages[k] for k in order]  # type: ignore[assignment]  # was zip's tuple
         # Judged at its own arrival tick, however late the caller asks (the ROS agent asks only
         # at ticks with work), so staleness is the same in both transports.
         step = self.schedule.step
@@ -116,12 +128,13 @@ class Receiver:
                                       [ticks[k] * step for k in order])
         return [message for message, ok in zip(messages, taken) if ok]
 
-    def counts(self):
+    def counts(self) -> dict[str, Any]:
         """Return this receiver's counts: heard (in range), lost, delivered, dropped by reason."""
         return counts_block(self.heard, self.lost, self.inbox.accepted, self.inbox.drops)
 
 
-def counts_block(heard, lost, accepted, drops):
+def counts_block(heard: int, lost: int, accepted: int,
+                 drops: Mapping[str, int]) -> dict[str, Any]:
     """Return one receiver's counts as summary.json has them.
 
     'sent': copies of in-range cooperative senders' messages (junk is only 'dropped');
@@ -134,9 +147,9 @@ def counts_block(heard, lost, accepted, drops):
             'dropped_by_reason': dict(sorted(reasons.items()))}
 
 
-def total_counts(per_receiver):
+def total_counts(per_receiver: Iterable[Mapping[str, Any]]) -> dict[str, Any]:
     """Add receivers' counts up into summary.json's datalink block."""
-    total = {'sent': 0, 'delivered': 0, 'dropped': 0, 'dropped_by_reason': {}}
+    total: dict[str, Any] = {'sent': 0, 'delivered': 0, 'dropped': 0, 'dropped_by_reason': {}}
     for counts in per_receiver:
         for key in ('sent', 'delivered', 'dropped'):
             total[key] += int(counts.get(key, 0))
@@ -167,7 +180,8 @@ class ReceiverBank:
     :param schedule: schedule.Schedule (the tick length)
     """
 
-    def __init__(self, members, config, schedule):
+    def __init__(self, members: Iterable[str], config: 'ChannelConfig',
+                 schedule: 'Schedule') -> None:
         self.members = list(members)
         self.max_age = config.max_age
         self.schedule = schedule
@@ -182,10 +196,12 @@ class ReceiverBank:
         self.has_last = np.zeros((count, count), dtype=bool)  # last_sequence holds one
         self.latest = np.full((count, count), None, dtype=object)  # receiver, sender: message
         self.slot = {member: k for k, member in enumerate(self.members)}
-        self._pending = {}  # arrival tick -> [copies: dict of arrays, the message objects too]
+        # arrival tick -> [copies: dict of arrays, the message objects too]
+        self._pending: dict[int, list[dict]] = {}
         self._copies_heard = 0  # orders copies heard in one call like Receiver's counter
 
-    def hear_many(self, messages, message_index, receivers, delivered, delay):
+    def hear_many(self, messages: Sequence[Any], message_index: NDArray[Any],
+                  receivers: NDArray[Any], delivered: NDArray[Any], delay: NDArray[Any]) -> None:
         """Take copies heard in range whose fate the channel has decided.
 
         :param messages: the messages sent (objects with sender, sequence, stamp); copy k is of
@@ -230,7 +246,7 @@ class ReceiverBank:
             self._pending.setdefault(arrival, []).append(
                 {name: values[chosen] for name, values in copies.items()})
 
-    def deliver(self, tick):
+    def deliver(self, tick: int) -> int:
         """Judge every copy due by `tick`; keep the accepted in the mailboxes; return how many.
 
         Each copy is judged at its own arrival tick, as Receiver.deliver does.
@@ -256,11 +272,11 @@ class ReceiverBank:
         self.latest[receiver[kept], sender[kept]] = copies['message'][kept]
         return int(fates['accepted'].sum())
 
-    def mailbox(self, member):
+    def mailbox(self, member: str) -> 'Mailbox':
         """Return a read-only view {sender id: latest accepted message} of one member's."""
         return Mailbox(self, self.slot[member])
 
-    def counts(self, member):
+    def counts(self, member: str) -> dict[str, Any]:
         """Return one member's counts, exactly as its Receiver.counts() would."""
         k = self.slot[member]
         return counts_block(self.heard[k], self.lost[k], self.accepted[k],
@@ -270,17 +286,17 @@ class ReceiverBank:
 class Mailbox:
     """One ReceiverBank member's latest accepted message per sender (get, items: like a dict)."""
 
-    def __init__(self, bank, slot):
+    def __init__(self, bank: ReceiverBank, slot: int) -> None:
         self._bank = bank
         self._slot = slot
 
-    def get(self, sender, default=None):
+    def get(self, sender: str, default: Any = None) -> Any:
         """Return the latest message accepted from `sender`, or `default`."""
         k = self._bank.slot.get(sender)
         message = None if k is None else self._bank.latest[self._slot, k]
         return default if message is None else message
 
-    def items(self):
+    def items(self) -> list[tuple[str, Any]]:
         """Return [(sender id, message)] of every sender heard from, in member order."""
         row = self._bank.latest[self._slot]
         return [(self._bank.members[k], row[k])
