@@ -5,13 +5,19 @@ Pure Python + numpy; the ROS `world` node and the in-process engine both drive t
 
 from dataclasses import dataclass
 import math
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from . import dynamics as dyn
-from .airframe import airframe_path, load_airframe, P_WING_SPAN, PARAMETER_COUNT
-from .flight import command_row, hold_command_of, trim, truth_enu
+from .airframe import Airframe, airframe_path, load_airframe, P_WING_SPAN, PARAMETER_COUNT
+from .flight import AutopilotCommand, command_row, hold_command_of, trim, truth_enu
 from .strategies.base import AircraftSetup
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
 
 DEFAULT_STEP = 0.01  # s: integration step of the world
 
@@ -36,13 +42,14 @@ class World:
     :param step: integration step, s
     """
 
-    def __init__(self, scenario, config_dir, step=DEFAULT_STEP):
+    def __init__(self, scenario: 'Scenario', config_dir: str | Path,
+                 step: float = DEFAULT_STEP) -> None:
         self.scenario = scenario
         self.ids = [spec.id for spec in scenario.aircraft]
         self.index = {aircraft_id: i for i, aircraft_id in enumerate(self.ids)}
         self.step_size = float(step)
         self.steps_taken = 0
-        self.airframes = {}
+        self.airframes: dict[str, Airframe] = {}
         count = len(scenario.aircraft)
         self.states = np.zeros((count, dyn.STATE_SIZE))
         self.commands = np.zeros((count, dyn.COMMAND_SIZE))
@@ -69,11 +76,11 @@ class World:
         return self.airframes[airframe_type]
 
     @property
-    def time(self):
+    def time(self) -> float:
         """Simulated time, s (an integer count of steps, so it never drifts)."""
         return self.steps_taken * self.step_size
 
-    def apply_command(self, aircraft_id, command):
+    def apply_command(self, aircraft_id: str, command: AutopilotCommand) -> None:
         """Make one aircraft fly an AutopilotCommand from now on."""
         i = self.index[aircraft_id]
         row, self.states[i] = command_row(command, self.states[i], self.params[i],
@@ -86,7 +93,7 @@ class World:
         self.commands[i] = row
         self.active_maneuver[i] = command.maneuver if command.mode == 'maneuver' else ''
 
-    def plan(self, aircraft_id):
+    def plan(self, aircraft_id: str) -> AutopilotCommand:
         """Return the AutopilotCommand 'hold' of the aircraft's plan (course and altitude now).
 
         The plan is the scenario's initial course, changed by its scripted events; avoidance
@@ -95,7 +102,7 @@ class World:
         return hold_command_of(self.plans[self.index[aircraft_id]])
 
     @property
-    def wing_spans(self):
+    def wing_spans(self) -> NDArray[np.float64]:
         """Every aircraft's wing span, m."""
         return self.params[:, P_WING_SPAN]
 
@@ -108,7 +115,7 @@ class World:
             if self.commands[i, dyn.C_MODE] == dyn.MODE_HOLD:
                 self.apply_command(self.ids[i], self.plan(self.ids[i]))
 
-    def advance(self, steps=1):
+    def advance(self, steps: int = 1) -> None:
         """Integrate `steps` fixed steps, applying scripted events at their times."""
         for _ in range(steps):
             self._apply_due_events()
@@ -116,14 +123,15 @@ class World:
             self.steps_taken += 1
         self._apply_due_events()
 
-    def truth(self):
+    def truth(self) -> Truth:
         """Return the Truth of every aircraft now."""
         position, velocity, orientation, rates = truth_enu(self.states)
         outputs = dyn.outputs(self.states, self.commands, self.params)
         return Truth(self.time, position, velocity, orientation, rates, outputs)
 
 
-def aircraft_setup(scenario, config_dir, aircraft_id, dsd):
+def aircraft_setup(scenario: 'Scenario', config_dir: str | Path, aircraft_id: str,
+                   dsd: float) -> AircraftSetup:
     """Return the strategies.AircraftSetup of one aircraft, as World would set it up.
 
     What an agent needs of its own aircraft at start-up (airframe, cruise speed, span), without
