@@ -6,8 +6,10 @@ import pytest
 
 from fwca_core.cdr import (
     encode_aircraft_state,
+    encode_clock,
     encode_odometry,
     encode_string,
+    encode_tf,
     nanoseconds_of,
     seconds_of,
     split_stamp,
@@ -80,3 +82,26 @@ def test_stamps_split_without_float_drift():
     assert math.isclose(stamp.nanosec * 1e-9, 0.7)
     assert split_stamp(1234.5) == (1234, 500_000_000) and nanoseconds_of(70 * 0.01) == 7 * 10 ** 8
     assert seconds_of(*split_stamp(12.34)) == pytest.approx(12.34, abs=1e-12)
+
+
+def test_clock_and_tf_round_trip_through_rclpy():
+    """encode_clock and encode_tf read back as rosgraph_msgs/Clock and tf2_msgs/TFMessage."""
+    from rosgraph_msgs.msg import Clock
+    from tf2_msgs.msg import TFMessage
+    clock = rclpy_serialization.deserialize_message(encode_clock(2.25), Clock)
+    assert (clock.clock.sec, clock.clock.nanosec) == (2, 250_000_000)
+    data = encode_tf(1.5, 'map', ['A/base_link', 'Bee/base_link'], [(1, 2, 3), (4, 5, 6)],
+                     [(0, 0, 0, 1), (0.5, 0.5, 0.5, 0.5)])
+    message = rclpy_serialization.deserialize_message(data, TFMessage)
+    assert [t.child_frame_id for t in message.transforms] == ['A/base_link', 'Bee/base_link']
+    second = message.transforms[1]
+    assert second.header.frame_id == 'map' and second.header.stamp.nanosec == 500_000_000
+    assert (second.transform.translation.x, second.transform.translation.z) == (4, 6)
+    assert second.transform.rotation.w == 0.5
+
+
+def test_sim_recordings_declare_the_graph_publishers_qos():
+    """The core's QoS text for its recordings is the graph's LOSSLESS profile's."""
+    from fwca_core.recording import LOSSLESS_QOS_YAML
+    from fwca_sim.topics import LOSSLESS, qos_yaml
+    assert LOSSLESS_QOS_YAML == qos_yaml(LOSSLESS)

@@ -455,3 +455,13 @@ def test_sim_command_writes_the_same_summaries(tmp_path, graph_env):
                     '--out', str(report)], check=True, capture_output=True, timeout=60,
                    env=graph_env)
     assert (report / 'summary.json').read_bytes() == (outs[0] / 'summary.json').read_bytes()
+    # the viewers' topics and the graph's QoS, as a `run` recording has them
+    from mcap.reader import make_reader
+    with open(outs[0] / 'run.mcap', 'rb') as stream:
+        summary_section = make_reader(stream).get_summary()
+    channels = {c.topic: c for c in summary_section.channels.values()}
+    counts = summary_section.statistics.channel_message_counts
+    assert {'/clock', '/tf', '/A/truth'} <= set(channels)
+    assert counts[channels['/clock'].id] == counts[channels['/A/truth'].id]
+    assert counts[channels['/tf'].id] == (counts[channels['/clock'].id] + 1) // 2  # 25 Hz
+    assert all('history: 2' in c.metadata['offered_qos_profiles'] for c in channels.values())

@@ -103,3 +103,27 @@ def encode_aircraft_state(stamp_s: float, aircraft_id: str, position: Vector,
         if len(values):
             buffer.pack(f'<{len(values)}d', *values)
     return ENCAPSULATION + bytes(buffer.data)
+
+
+def encode_clock(stamp_s: float) -> bytes:
+    """Return the CDR bytes of a rosgraph_msgs/msg/Clock."""
+    buffer = _Buffer()
+    buffer.pack('<iI', *split_stamp(stamp_s))
+    return ENCAPSULATION + bytes(buffer.data)
+
+
+def encode_tf(stamp_s: float, frame_id: str, children: list[str], translations: Vector,
+              rotations_xyzw: Vector) -> bytes:
+    """Return the CDR bytes of a tf2_msgs/msg/TFMessage: one transform per child frame.
+
+    :param translations: (N, 3) m; rotations_xyzw: (N, 4), child frame -> frame_id
+    """
+    buffer = _Buffer()
+    buffer.pack('<I', len(children))
+    sec, nanosec = split_stamp(stamp_s)
+    for child, translation, rotation in zip(children, translations, rotations_xyzw):
+        buffer.pack('<iI', sec, nanosec)
+        buffer.string(frame_id)
+        buffer.string(child)
+        buffer.pack('<7d', *translation, *rotation)
+    return ENCAPSULATION + bytes(buffer.data)

@@ -87,6 +87,14 @@ def read_truth(path, ids=None):
     return TruthTracks(list(ids), times, positions)
 
 
+# The offered QoS rosbag2 stores per channel, of the graph's publishers (fwca_sim.topics
+# LOSSLESS: reliable, KEEP_ALL, volatile); the in-process engine's recordings carry the same.
+LOSSLESS_QOS_YAML = (
+    '- history: 2\n  depth: 0\n  reliability: 1\n  durability: 2\n'
+    '  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n'
+    '  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n'
+    '  liveliness: 1\n  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n'
+    '  avoid_ros_namespace_conventions: false\n')
 WORLD_STATUS_TOPIC = '/world/status'  # std_msgs/String, JSON: the world's start and end (any
 # namespace: matched as a suffix)
 

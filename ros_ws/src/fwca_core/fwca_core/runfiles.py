@@ -1,9 +1,11 @@
 """Writing the in-process engine's run: run.mcap (as the graph's recorder writes it) and logs.
 
 The recording holds the contract's `/<id>/truth` topics (nav_msgs/Odometry, `map` frame,
-simulated-time stamps), the avoidance events and decisions and the datalink counts as JSON
-strings, and the run metadata, so `tools/fwca report` reads both engines' files the same way.
-There is no wall clock in the engine: log times are simulated times.
+simulated-time stamps), `/clock`, the viewers' `/tf` (map -> `<id>/base_link`), the avoidance
+events and decisions and the datalink counts as JSON strings, each channel with the offered QoS
+of the graph's publishers, and the run metadata, so `tools/fwca report`, Foxglove and `replay`
+read both engines' files the same way. There is no wall clock in the engine: log times are
+simulated times. `/tf` is decimated for large swarms (TF_TRANSFORMS_PER_S).
 """
 
 import json
@@ -12,8 +14,14 @@ from typing import TYPE_CHECKING
 
 from mcap.writer import CompressionType, Writer
 
-from .cdr import encode_odometry, encode_string, nanoseconds_of
-from .recording import DATALINK_STATS_SUFFIX, DECISIONS_TOPIC, EVENTS_TOPIC, RUN_METADATA
+from .cdr import encode_clock, encode_odometry, encode_string, encode_tf, nanoseconds_of
+from .recording import (
+    DATALINK_STATS_SUFFIX,
+    DECISIONS_TOPIC,
+    EVENTS_TOPIC,
+    LOSSLESS_QOS_YAML,
+    RUN_METADATA,
+)
 from .schemas import schema_text, type_hash
 
 if TYPE_CHECKING:
@@ -21,6 +29,11 @@ if TYPE_CHECKING:
 
 ODOMETRY = 'nav_msgs/msg/Odometry'
 STRING = 'std_msgs/msg/String'
+CLOCK = 'rosgraph_msgs/msg/Clock'
+TF = 'tf2_msgs/msg/TFMessage'
+TF_RATE_HZ = 25.0  # /tf as the world node publishes it (every other truth sample)
+# transforms per simulated second at most: a 1024-aircraft swarm's /tf is thinned to stay small
+TF_TRANSFORMS_PER_S = 64 * TF_RATE_HZ
 
 
 def write_recording(result: 'EngineResult', metadata: dict, path: str | os.PathLike) -> None:
@@ -31,13 +44,16 @@ def write_recording(result: 'EngineResult', metadata: dict, path: str | os.PathL
         writer.add_metadata(RUN_METADATA, {k: json.dumps(v) for k, v in metadata.items()})
         schemas = {name: writer.register_schema(name=name, encoding='ros2msg',
                                                 data=schema_text(name).encode())
-                   for name in (ODOMETRY, STRING)}
+                   for name in (ODOMETRY, STRING, CLOCK, TF)}
 
         def channel(topic, type_name):
             return writer.register_channel(
                 topic=topic, message_encoding='cdr', schema_id=schemas[type_name],
-                metadata={'topic_type_hash': type_hash(type_name)})
+                metadata={'topic_type_hash': type_hash(type_name),
+                          'offered_qos_profiles': LOSSLESS_QOS_YAML})
 
+        clock_channel = channel('/clock', CLOCK)
+        tf_channel = channel('/tf', TF)
         truth_channels = [channel(f'/{i}/truth', ODOMETRY) for i in result.ids]
         events_channel = channel(EVENTS_TOPIC, STRING)
         decisions_channel = channel(DECISIONS_TOPIC, STRING)
@@ -46,7 +62,14 @@ def write_recording(result: 'EngineResult', metadata: dict, path: str | os.PathL
         sequence = 0
         # Interleave by time so that the file reads in log order like a live recording.
         timed: list[tuple] = []
+        sample_rate = (len(result.times) - 1) / result.times[-1] if len(result.times) > 1 and \
+            result.times[-1] > 0 else TF_RATE_HZ
+        rate = min(TF_RATE_HZ, TF_TRANSFORMS_PER_S / max(1, len(result.ids)))
+        tf_every = max(1, round(sample_rate / rate))
         for k, t in enumerate(result.times):
+            timed.append((t, -1, 0, ('clock',)))
+            if k % tf_every == 0:
+                timed.append((t, -1, 1, ('tf', k)))
             for n, aircraft_id in enumerate(result.ids):
                 timed.append((t, 0, n, ('truth', k, n, aircraft_id)))
         for e in result.events:
@@ -62,6 +85,13 @@ def write_recording(result: 'EngineResult', metadata: dict, path: str | os.PathL
                     t, 'map', f'{aircraft_id}/base_link', result.positions[k, n],
                     result.orientations[k, n], result.body_velocities[k, n], result.rates[k, n])
                 channel_id = truth_channels[n]
+            elif item[0] == 'clock':
+                data, channel_id = encode_clock(t), clock_channel
+            elif item[0] == 'tf':
+                k = item[1]
+                data = encode_tf(t, 'map', [f'{i}/base_link' for i in result.ids],
+                                 result.positions[k], result.orientations[k])
+                channel_id = tf_channel
             else:
                 data = encode_string(json.dumps(item[1], sort_keys=True))
                 channel_id = events_channel if item[0] == 'event' else decisions_channel
