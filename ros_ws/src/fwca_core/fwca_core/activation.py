@@ -10,11 +10,18 @@ after `min_dwell`, switch to a new preferred maneuver when the active one no lon
 threshold and the new one improves the PMR by `switch_gain`.
 """
 
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Any, TYPE_CHECKING
 
-from .algorithm_config import masd
-from .evaluation import common_grid, pad_matrix
+from numpy.typing import ArrayLike
+
+from .algorithm_config import AlgorithmConfig, ManeuverStyle, masd
+from .evaluation import Choice, common_grid, pad_matrix
 from .flight import AutopilotCommand
+
+if TYPE_CHECKING:
+    from .belief import Belief
 
 
 @dataclass
@@ -38,7 +45,8 @@ class Activation:
     :param wing_span: m, its own
     """
 
-    def __init__(self, algorithm, dsd, wing_span, styles):
+    def __init__(self, algorithm: AlgorithmConfig, dsd: float, wing_span: float,
+                 styles: Mapping[str, ManeuverStyle]) -> None:
         self.algorithm = algorithm
         self.dsd = dsd
         self.wing_span = wing_span
@@ -46,9 +54,10 @@ class Activation:
         self.threshold_extra = algorithm.lag_allowance_m
         self.step = algorithm.prediction_horizon_s / algorithm.prediction_points
         self.commitment = Commitment()
-        self.events = []  # activations, switches and recoveries: dicts with t, id, kind, maneuver
+        # activations, switches and recoveries: dicts with t, id, kind, maneuver
+        self.events: list[dict[str, Any]] = []
 
-    def threshold(self, other_span):
+    def threshold(self, other_span: float) -> float:
         """Return what PMR is compared with: MASD plus the configured lag allowance, m."""
         return masd(self.dsd, self.wing_span, other_span) + self.threshold_extra
 
@@ -86,8 +95,10 @@ class Activation:
         return float(pad_matrix(own_positions, own_time, positions, t0, times,
                                 self.algorithm.ud_a, self.algorithm.ud_b, self.step).min())
 
-    def predicted_minimum_ranges(self, belief, choice, own_positions, now, kind='chosen',
-                                 others=None):
+    def predicted_minimum_ranges(self, belief: 'Belief', choice: Choice, own_positions: ArrayLike,
+                                 now: float, kind: str = 'chosen',
+                                 others: Iterable[str] | None = None
+                                 ) -> dict[str, tuple[float, float]]:
         """Return {aircraft: (PMR m, threshold m)} of an own trajectory (1, K, 3).
 
         :param others: ids to check (default: the participants)
@@ -120,7 +131,7 @@ class Activation:
         return ranges, margin < 0.0 or margin + min(trend, 0.0) < 0.0
 
     # ---- the decision ----------------------------------------------------------------------
-    def awaiting(self, belief, choice, now):
+    def awaiting(self, belief: 'Belief', choice: Choice, now: float) -> bool:
         """Return whether a cooperative participant has not been heard yet, within max age.
 
         A new participant gets one message age to be heard (its trajectories used in an
@@ -131,7 +142,7 @@ class Activation:
                    and now - belief.participant_since.get(t.id, now) < belief.message_max_age
                    for t in belief.threats)
 
-    def should_activate(self, belief, choice, now):
+    def should_activate(self, belief: 'Belief', choice: Choice, now: float) -> bool:
         """Return whether the preferred maneuver must be flown now (not active yet)."""
         if not belief.threats or not choice.preferred or \
                 choice.preferred not in belief.own.maneuvers:
@@ -141,7 +152,8 @@ class Activation:
             return False
         return self._crossing(belief, choice, now)[1]
 
-    def activate(self, belief, choice, now, owner):
+    def activate(self, belief: 'Belief', choice: Choice, now: float,
+                 owner: str) -> AutopilotCommand | None:
         """Fly the preferred maneuver of a (re-checked) Choice; return its AutopilotCommand."""
         if not choice.preferred or choice.preferred not in belief.own.maneuvers:
             return None
@@ -149,7 +161,8 @@ class Activation:
                                                now)
         return self._start(now, owner, choice.preferred, ranges, 'activation')
 
-    def while_active(self, belief, choice, now, plan, owner):
+    def while_active(self, belief: 'Belief', choice: Choice, now: float, plan: AutopilotCommand,
+                     owner: str) -> AutopilotCommand | None:
         """Return the command to fly while a maneuver is active (recovery, switch), or None."""
         commitment = self.commitment
         commitment.conflict.update(t.id for t in belief.threats)
@@ -158,7 +171,7 @@ class Activation:
                                                    'recovery check', commitment.conflict)
             if all(pmr >= limit for pmr, limit in ranges.values()):
                 return self._recover(now, owner, plan, ranges)
-        dwelt = now - commitment.since >= self.algorithm.min_dwell_s - 1e-9
+        dwelt = now - commitment.since >= self.algorithm.min_dwell_s - 1e-9  # type: ignore[operator]  # since is set while active
         if dwelt and belief.threats and choice.preferred and \
                 choice.preferred != commitment.active and \
                 choice.preferred in belief.own.maneuvers:
