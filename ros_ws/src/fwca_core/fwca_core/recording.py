@@ -4,9 +4,11 @@ Messages are decoded from the schemas embedded in the file (mcap-ros2-support), 
 of the contract's shape can be read on a machine with no ROS at all.
 """
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 import json
 from pathlib import Path
+from typing import Any
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -29,7 +31,7 @@ class TruthTracks:
     positions: np.ndarray
 
 
-def read_metadata(path):
+def read_metadata(path: str | Path) -> dict[str, Any]:
     """Return the run metadata dict (values JSON-decoded) of a recording, or {} if it has none.
 
     Raise RecordingError when the file is missing or is not a readable MCAP file.
@@ -47,7 +49,7 @@ def read_metadata(path):
     return {}
 
 
-def read_truth(path, ids=None):
+def read_truth(path: str | Path, ids: Sequence[str] | None = None) -> TruthTracks:
     """Return the TruthTracks of a recording, from its `/<id>/truth` Odometry topics.
 
     Only instants at which every aircraft has a sample are kept (the world publishes them
@@ -56,7 +58,7 @@ def read_truth(path, ids=None):
     path = Path(path)
     if not path.is_file():
         raise RecordingError(f'{path}: no such recording')
-    samples = {}
+    samples: dict[str, dict[int, tuple[float, float, float]]] = {}
     try:
         with open(path, 'rb') as stream:
             reader = make_reader(stream, decoder_factories=[DecoderFactory()])
@@ -91,7 +93,7 @@ WORLD_STATUS_TOPIC = '/world/status'  # std_msgs/String, JSON: the world's start
 # namespace: matched as a suffix)
 
 
-def wall_time_span(path):
+def wall_time_span(path: str | Path) -> float:
     """Return the wall time a graph's flight took, s.
 
     The world's own measure, in its `finished` status (from its first simulated step to its
@@ -108,7 +110,7 @@ def wall_time_span(path):
         for _, _, message in make_reader(stream).iter_messages():
             first = message.publish_time if first is None else min(first, message.publish_time)
             last = message.publish_time if last is None else max(last, message.publish_time)
-    return 0.0 if first is None else (last - first) / 1e9
+    return 0.0 if first is None else (last - first) / 1e9  # type: ignore[operator]  # last is set with first
 
 
 EVENTS_TOPIC = '/avoidance/events'  # std_msgs/String, one JSON event (activation, recovery...)
@@ -118,14 +120,15 @@ DECISIONS_TOPIC = '/avoidance/decisions'  # std_msgs/String, one JSON evaluation
 MISSED_SUFFIX = '/deadline_missed'  # /<id>/deadline_missed: one message per missed deadline
 
 
-def read_json_topic(path, topic):
+def read_json_topic(path: str | Path, topic: str) -> list[Any]:
     """Return the JSON documents of a std_msgs/String topic, in log order."""
     return [document for _, document in read_json_topics(path, lambda name: name == topic)]
 
 
-def read_json_topics(path, wanted):
+def read_json_topics(path: str | Path,
+                     wanted: Callable[[str], bool]) -> list[tuple[str, Any]]:
     """Return [(topic, JSON document)] of the String topics `wanted(topic)` accepts."""
-    documents = []
+    documents: list[tuple[str, Any]] = []
     with open(path, 'rb') as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
@@ -141,7 +144,7 @@ def read_json_topics(path, wanted):
     return documents
 
 
-def summarise(path):
+def summarise(path: str | Path) -> dict[str, Any]:
     """Return the summary.json document of a recording, from the recording alone."""
     from .summary import build_summary
     path = Path(path)
@@ -164,7 +167,7 @@ def summarise(path):
         missed_deadlines=count_messages(path, lambda topic: topic.endswith(MISSED_SUFFIX)))
 
 
-def count_messages(path, wanted):
+def count_messages(path: str | Path, wanted: Callable[[str], bool]) -> int:
     """Return how many messages the topics `wanted(topic)` accepts hold in a recording."""
     with open(path, 'rb') as stream:
         summary = make_reader(stream).get_summary()
