@@ -9,6 +9,7 @@ encounter, never on which worker runs it or when, so a campaign's table is the s
 worker count, order or interruptions (only the `wall_s` timing column differs).
 """
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 import glob
 import hashlib
@@ -17,6 +18,7 @@ import math
 from pathlib import Path
 import time
 import traceback
+from typing import Any, TYPE_CHECKING
 
 import numpy as np
 
@@ -34,10 +36,13 @@ from .encounters import (
     parse_encounter_id,
 )
 from .errors import ConfigError
-from .scenario import load_scenario, scenario_from_dict, ScenarioError
+from .scenario import load_scenario, Scenario, scenario_from_dict, ScenarioError
 from .strategies import strategy_names
 from .strict_yaml import Checker, describe, read_yaml, SEQUENCES
 from .summary import pairwise_minima
+
+if TYPE_CHECKING:
+    from .engine import Engine, EngineResult
 
 # The strategies a campaign can name (the registry's); the default is config/algorithm.yaml's.
 STRATEGIES = strategy_names()
@@ -56,6 +61,7 @@ _MODEL_KEYS = ('altitude', 'conflict_time', 'time_window', 'miss_distance', 'aft
 # configured default strategy (config/algorithm.yaml `strategy`, filled in by the loader).
 DEFAULT_CONDITIONS = {'latency': (0.05,), 'jitter': (0.01,), 'loss': (0.05,),
                       'surveillance_noise': (0.0,), 'strategy': ()}
+Unit = tuple[str, Any]  # a unit of work: ('generated', k: int) or ('file', path: str)
 
 
 class CampaignError(ConfigError):
@@ -76,7 +82,7 @@ class Condition:
     surveillance_noise: float
     strategy: str
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, Any]:
         """Return the condition's columns of a results row."""
         return {'condition': self.index, 'latency': self.latency, 'jitter': self.jitter,
                 'loss': self.loss, 'surveillance_noise': self.surveillance_noise,
@@ -102,11 +108,11 @@ class CampaignSpec:
     document: dict
 
     @property
-    def unit_count(self):
+    def unit_count(self) -> int:
         """Return how many units of work the campaign has: encounters, then files."""
         return self.encounters + len(self.scenario_files)
 
-    def unit(self, index):
+    def unit(self, index: int) -> Unit:
         """Return unit `index` in table order: ('generated', k), then ('file', path)."""
         if index < self.encounters:
             return ('generated', index)
@@ -168,7 +174,8 @@ class _SpecChecker(Checker):
         return out
 
 
-def load_spec(path, config_dir, strategies=None):
+def load_spec(path: str | Path, config_dir: str | Path,
+              strategies: Sequence[str] | None = None) -> CampaignSpec:
     """Load and check a campaign spec; raise CampaignError naming file, field and problem.
 
     :param strategies: strategy names that replace the spec's `conditions.strategy` axis
@@ -187,7 +194,8 @@ def load_spec(path, config_dir, strategies=None):
     return spec
 
 
-def spec_from_dict(document, path, config_dir, problems=()):
+def spec_from_dict(document: Any, path: str | Path, config_dir: str | Path,
+                   problems: Iterable[str] = ()) -> CampaignSpec:
     """Check a spec given as its parsed mapping (`path` names it and anchors scenario globs)."""
     path = Path(path)
     c = _SpecChecker(str(path), problems)
@@ -235,16 +243,17 @@ def spec_from_dict(document, path, config_dir, problems=()):
         c.report('scenarios', 'with encounters: 0 the spec must name scenario files')
     if c.problems or any(v is None for v in model_values.values()):
         raise CampaignError(c.problems)
-    model = EncounterModel(aircraft=aircraft, families=families, safe_distance=safe,
-                           noncooperative_share=share, airframes=airframes,
+    # Every value a check gave as None has reported a problem, raised above.
+    model = EncounterModel(aircraft=aircraft, families=families, safe_distance=safe,  # type: ignore[arg-type]  # checked above
+                           noncooperative_share=share, airframes=airframes,  # type: ignore[arg-type]  # checked above
                            envelopes=envelopes, **model_values)
     try:
-        for k in range(min(count, 1)):
-            encounter_document(model, seed, k)  # a model that cannot be met fails here
+        for k in range(min(count, 1)):  # type: ignore[type-var, arg-type]  # checked above
+            encounter_document(model, seed, k)  # type: ignore[arg-type]  # checked above; a model that cannot be met fails here
     except EncounterModelError as error:
         raise CampaignError([f'{path}: model: {error}']) from None
-    return CampaignSpec(name=name, seed=seed, encounters=count, model=model,
-                        scenario_files=files, conditions=conditions, time_limit=limit,
+    return CampaignSpec(name=name, seed=seed, encounters=count, model=model,  # type: ignore[arg-type]  # checked above
+                        scenario_files=files, conditions=conditions, time_limit=limit,  # type: ignore[arg-type]  # checked above
                         source=path, document=document)
 
 
@@ -303,7 +312,7 @@ def _conditions(c, value, config_dir):
         axes['strategy'])))
 
 
-def code_digest():
+def code_digest() -> str:
     """Return a digest of fwca_core's source: every worker must fly the same code."""
     digest = hashlib.sha256()
     package = Path(__file__).resolve().parent
@@ -313,7 +322,7 @@ def code_digest():
     return digest.hexdigest()[:16]
 
 
-def config_digest(config_dir):
+def config_digest(config_dir: str | Path) -> str:
     """Return a digest of what config/ says (the algorithm and every airframe, as loaded).
 
     Workers must fly the same values; comments and layout do not count.
@@ -326,7 +335,8 @@ def config_digest(config_dir):
 
 
 # ---- one unit of work ---------------------------------------------------------------------------
-def encounter_scenario_document(spec, unit, condition):
+def encounter_scenario_document(spec: CampaignSpec, unit: Unit,
+                                condition: Condition) -> dict[str, Any]:
     """Return the scenario document of one unit of work flown under one condition.
 
     A unit is ('generated', k) or ('file', path); the condition's datalink and surveillance are
@@ -344,14 +354,15 @@ def encounter_scenario_document(spec, unit, condition):
     return document
 
 
-def encounter_scenario(spec, unit, condition, config_dir):
+def encounter_scenario(spec: CampaignSpec, unit: Unit, condition: Condition,
+                       config_dir: str | Path | None) -> Scenario:
     """Return the Scenario of one unit of work under one condition (see the document's)."""
     document = encounter_scenario_document(spec, unit, condition)
     source = f'{document["name"]}.yaml' if unit[0] == 'generated' else unit[1]
     return scenario_from_dict(document, source, config_dir)
 
 
-def find_unit(spec, encounter):
+def find_unit(spec: CampaignSpec, encounter: str) -> int:
     """Return the unit index of an `encounter` value; raise CampaignError if it has none."""
     generated = parse_encounter_id(encounter)
     if generated is not None:
@@ -393,7 +404,8 @@ def _maneuver_senses(algorithm):
     return senses
 
 
-def judge(engine, result, scenario, algorithm):
+def judge(engine: 'Engine', result: 'EngineResult', scenario: Scenario,
+          algorithm: AlgorithmConfig) -> dict[str, Any]:
     """Return the outcome columns of one flight: distances, thresholds, maneuver counts."""
     pairs = pairwise_minima(result.ids, result.times, result.positions)
     spans = dict(zip(result.ids, engine.spans))
@@ -403,7 +415,7 @@ def judge(engine, result, scenario, algorithm):
     collision = any(p['min_distance'] < 0.5 * (spans[p['a']] + spans[p['b']]) for p in pairs)
     senses = _maneuver_senses(algorithm)
     switches = reversals = 0
-    flying = {}
+    flying: dict[str, str] = {}
     for event in result.events:
         if event['kind'] == 'switch':
             switches += 1
@@ -430,7 +442,8 @@ _EMPTY_OUTCOME = {'min_distance': math.nan, 'closest_pair': '', 't_closest': mat
 _ALGORITHMS: dict[Path, AlgorithmConfig] = {}
 
 
-def fly_encounter(spec, unit_index, config_dir=None):
+def fly_encounter(spec: CampaignSpec, unit_index: int,
+                  config_dir: str | Path | None = None) -> list[dict[str, Any]]:
     """Fly one unit of work: the baseline once, the avoidance arm under every condition.
 
     `unit_index` is the unit's position (CampaignSpec.unit); `config_dir` defaults to this
