@@ -27,6 +27,7 @@ import signal
 import sys
 import threading
 import time
+from typing import TextIO
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -35,6 +36,7 @@ import yaml
 from .campaign import (
     ARMS,
     CampaignError,
+    CampaignSpec,
     code_digest,
     config_digest,
     fly_encounter,
@@ -68,7 +70,8 @@ def _worker_digest(config_dir=None):
     return config_digest(config_dir or paths.config_dir()), code_digest()
 
 
-def prepare_folder(spec, out, config_dir, resume):
+def prepare_folder(spec: CampaignSpec, out: str | Path, config_dir: str | Path,
+                   resume: bool) -> set[int]:
     """Create or check the campaign folder; return the units already done (a set)."""
     out = Path(out)
     stored = out / 'spec.yaml'
@@ -90,19 +93,19 @@ def prepare_folder(spec, out, config_dir, resume):
     return done_units(out, spec)
 
 
-def done_units(out, spec):
+def done_units(out: str | Path, spec: CampaignSpec) -> set[int]:
     """Return the units whose every row is in the folder's parts."""
     table = read_parts(out)
     if table is None:
         return set()
     expected = len(spec.conditions) * len(ARMS)
-    counts = {}
+    counts: dict[int, int] = {}
     for unit in table.column('unit').to_pylist():
         counts[unit] = counts.get(unit, 0) + 1
     return {unit for unit, n in counts.items() if n == expected}
 
 
-def read_parts(out):
+def read_parts(out: str | Path) -> pa.Table | None:
     """Return every row written so far (the table, then newer batches), or None if none."""
     files = sorted((Path(out) / PARTS).glob('part-*.parquet'))
     if (Path(out) / RESULTS).is_file():
@@ -133,7 +136,7 @@ def _stop_requests():
             signal.signal(number, handler)
 
 
-def consolidate(out, spec):
+def consolidate(out: str | Path, spec: CampaignSpec) -> int:
     """Write DIR/results.parquet from the parts: complete units only, sorted; return rows."""
     table = read_parts(out)
     if table is None:
@@ -249,8 +252,9 @@ def _client(workers, scheduler):
     return Client(cluster), cluster
 
 
-def run_campaign(spec, out, config_dir, workers=None, scheduler=None, resume=False,
-                 progress_stream=sys.stderr):
+def run_campaign(spec: CampaignSpec, out: str | Path, config_dir: str | Path,
+                 workers: int | None = None, scheduler: str | None = None,
+                 resume: bool = False, progress_stream: TextIO = sys.stderr) -> int:
     """Fly a campaign into folder `out`; return the number of units flown now.
 
     Raise CampaignError before any worker starts when the folder or the workers cannot serve
@@ -352,7 +356,7 @@ def _fly_all(client, spec, units, batches, progress, stop):
     return True
 
 
-def load_folder_spec(out, config_dir):
+def load_folder_spec(out: str | Path, config_dir: str | Path) -> CampaignSpec:
     """Return the CampaignSpec stored in a campaign folder (for report and export)."""
     out = Path(out)
     stored = out / 'spec.yaml'
