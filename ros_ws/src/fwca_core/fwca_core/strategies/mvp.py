@@ -28,16 +28,23 @@ clock (10 Hz), with the protected zone R = H = MASD + the lag allowance, the thr
 compares PMR with. Nothing is sent on the datalink.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 import math
+from typing import Any, TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from ..algorithm_config import masd
+from ..algorithm_config import AlgorithmConfig, masd
 from ..flight import AutopilotCommand, hold_command_of
 from ..parameters import parameter
-from .base import Strategy
+from .base import AircraftSetup, Strategy
+
+if TYPE_CHECKING:
+    from ..belief import TrajectoryMessage
+    from ..tick import OwnState, Picture
 
 MANEUVER = 'mvp'  # the maneuver name of a resolution in events and summaries
 # m/s: a smaller vertical closing rate counts as level. BlueSky's point masses cruise at exactly
@@ -65,7 +72,10 @@ class MVPParameters:
         "also resolve in climb angle (BlueSky's default resolves horizontally only)"))
 
 
-def detect(own_position, own_velocity, positions, velocities, radius, half_height, lookahead):
+def detect(own_position: NDArray[np.float64], own_velocity: NDArray[np.float64],
+           positions: ArrayLike, velocities: ArrayLike, radius: 'float | NDArray[np.float64]',
+           half_height: 'float | NDArray[np.float64]', lookahead: float
+           ) -> tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64]]:
     """Return the state-based conflicts of one aircraft against others (BlueSky statebased).
 
     :param own_position, own_velocity: (3,) m and m/s ENU; positions, velocities: (K, 3)
@@ -99,7 +109,8 @@ def detect(own_position, own_velocity, positions, velocities, radius, half_heigh
     return conflict, tcpa, t_in
 
 
-def resolution(drel, vrel, tcpa, t_los, radius, half_height, lookahead):
+def resolution(drel: ArrayLike, vrel: ArrayLike, tcpa: float, t_los: float, radius: float,
+               half_height: float, lookahead: float) -> tuple[NDArray[np.float64], float]:
     """Return (the velocity change (3,) m/s that MVP asks of the intruder's side, tsolV s).
 
     The ownship applies its negative (BlueSky's mvp.MVP, restated in ENU; drel, vrel: intruder
@@ -141,21 +152,25 @@ class MVPAgent:
 
     trajectories = None  # no planned trajectories (viewer markers have none to draw)
 
-    def __init__(self, aircraft, algorithm, parameters):
+    def __init__(self, aircraft: AircraftSetup, algorithm: AlgorithmConfig,
+                 parameters: MVPParameters) -> None:
         self.id = aircraft.id
         self.span = aircraft.wing_span
         self.dsd = aircraft.dsd
         self.algorithm = algorithm
         self.parameters = parameters
-        self.resolving = set()  # intruders of the pairs still being resolved
-        self.flown = None  # (heading rad, climb angle rad) of the resolution command flown
-        self.events, self.decisions = [], []
+        self.resolving: set[str] = set()  # intruders of the pairs still being resolved
+        # (heading rad, climb angle rad) of the resolution command flown
+        self.flown: tuple[float, float] | None = None
+        self.events: list[dict[str, Any]] = []
+        self.decisions: list[dict[str, Any]] = []
 
-    def zone(self, other_span):
+    def zone(self, other_span: float) -> float:
         """Return the protected radius (= half-height), m: MASD + the lag allowance."""
         return masd(self.dsd, self.span, other_span) + self.algorithm.lag_allowance_m
 
-    def step(self, now, picture, own, neighbours):
+    def step(self, now: float, picture: 'Picture', own: 'OwnState',
+             neighbours: Sequence[int]) -> AutopilotCommand | None:
         """Detect, resolve, resume; return the AutopilotCommand to fly now, or None."""
         p = self.parameters
         others = [k for k in neighbours if picture.ids[k] != self.id]
@@ -246,7 +261,7 @@ class MVPAgent:
             if past_cpa and horizontal >= radius and not bouncing:
                 self.resolving.discard(other)
 
-    def receive(self, message):
+    def receive(self, message: 'TrajectoryMessage') -> None:
         """MVP uses no datalink; a message handed over is ignored."""
 
 
@@ -256,13 +271,15 @@ class MVPStrategy(Strategy):
     name = 'mvp'
     Parameters = MVPParameters
 
-    def make_agent(self, aircraft, mailbox=None):
+    # An MVPAgent is no agent.Agent: base.Strategy.make_agent's return type is too narrow.
+    def make_agent(self, aircraft: AircraftSetup, mailbox: Any = None) -> MVPAgent:  # type: ignore[override]  # see above
         """Return the MVP resolver of one aircraft (it reads no mailbox)."""
         return MVPAgent(aircraft, self.algorithm, self.parameters)
 
-    def run_modules(self, agents, due, picture, own_states):
+    def run_modules(self, agents: list, due: Sequence[str], picture: 'Picture',
+                    own_states: Sequence['OwnState']) -> tuple[list, list]:
         """On the activation clock: detect and resolve for each agent; nothing is sent."""
-        commands = []
+        commands: list[tuple[str, AutopilotCommand]] = []
         if 'activation' not in due or not agents:
             return commands, []
         tree = cKDTree(picture.positions)
