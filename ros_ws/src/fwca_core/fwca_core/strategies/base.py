@@ -12,13 +12,40 @@ them, and the agent node declares them as typed, read-only ROS parameters, in on
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, TYPE_CHECKING
+from typing import Any, Protocol, TYPE_CHECKING
 
 import numpy as np
 
 if TYPE_CHECKING:
-    from ..agent import Agent
     from ..tick import OwnState, Picture
+
+
+class StrategyAgent(Protocol):
+    """What the engine and the agent node need of any strategy's agent.
+
+    id: its aircraft; events: activations, switches and recoveries (dicts with t, id, kind,
+    maneuver); decisions: its decision log (dicts); trajectories: its planned trajectories for
+    viewers, or None; receive: take one accepted datalink message.
+    """
+
+    @property
+    def id(self) -> str:  # noqa: A003 - the aircraft id
+        """The aircraft's id."""
+
+    @property
+    def events(self) -> list:
+        """Its activations, switches and recoveries."""
+
+    @property
+    def decisions(self) -> list:
+        """Its decision log."""
+
+    @property
+    def trajectories(self) -> Any:
+        """Its planned trajectories (M, K, 3) m ENU for viewers, or None."""
+
+    def receive(self, message: Any) -> None:
+        """Keep an accepted datalink message."""
 
 
 @dataclass(frozen=True)
@@ -52,7 +79,7 @@ class Strategy:
         self.algorithm = algorithm
         self.parameters = self.Parameters() if parameters is None else parameters
 
-    def make_agent(self, aircraft: AircraftSetup, mailbox: Any = None) -> 'Agent':
+    def make_agent(self, aircraft: AircraftSetup, mailbox: Any = None) -> StrategyAgent:
         """Return the agent of one aircraft (mailbox: see agent.Agent)."""
         raise NotImplementedError
 

@@ -272,7 +272,7 @@ class MVPStrategy(Strategy):
     Parameters = MVPParameters
 
     # An MVPAgent is no agent.Agent: base.Strategy.make_agent's return type is too narrow.
-    def make_agent(self, aircraft: AircraftSetup, mailbox: Any = None) -> MVPAgent:  # type: ignore[override]  # see above
+    def make_agent(self, aircraft: AircraftSetup, mailbox: Any = None) -> MVPAgent:
         """Return the MVP resolver of one aircraft (it reads no mailbox)."""
         return MVPAgent(aircraft, self.algorithm, self.parameters)
 
