@@ -13,7 +13,10 @@ outgoing messages). What the aircraft knows is one belief.Belief; the modules, o
 """
 
 
+from typing import Any, TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from . import dynamics as dyn
 from .activation import Activation
@@ -22,6 +25,12 @@ from .belief import Belief, TrajectoryMessage
 from .evaluation import Choice, choose
 from .generation import generate
 from .prediction import keep_predictions, requests_for
+
+if TYPE_CHECKING:
+    from .algorithm_config import AlgorithmConfig
+    from .flight import AutopilotCommand
+    from .prediction import PredictionRequest
+    from .threats import Threat
 
 
 class Agent:
@@ -40,8 +49,9 @@ class Agent:
         handing over tens of thousands of copies a second one by one.
     """
 
-    def __init__(self, aircraft_id, params, algorithm, dsd, cruise_speed, wing_span,
-                 message_max_age=1.0, mailbox=None):
+    def __init__(self, aircraft_id: str, params: NDArray[np.float64],
+                 algorithm: 'AlgorithmConfig', dsd: float, cruise_speed: float,
+                 wing_span: float, message_max_age: float = 1.0, mailbox: Any = None) -> None:
         self.id = aircraft_id
         self.params = params
         self.algorithm = algorithm
@@ -53,55 +63,58 @@ class Agent:
         self.belief = Belief(aircraft_id, message_max_age, mailbox)
         self.choice = Choice()
         self.activation = Activation(algorithm, dsd, wing_span, self.styles)
-        self.candidates = []
+        self.candidates: list[str] = []
         self.sequence = 0
-        self.decisions = []
+        self.decisions: list[dict] = []
 
     # ---- what the transports and viewers read ------------------------------------------
     @property
-    def events(self):
+    def events(self) -> list[dict]:
         """Activations, switches and recoveries: dicts with t, id, kind, maneuver, ranges."""
         return self.activation.events
 
     @property
-    def trajectories(self):
+    def trajectories(self) -> NDArray[np.float64] | None:
         """(M, K, 3) m ENU: the candidates' trajectories of the last prediction, or None."""
         return self.belief.own.positions
 
     @property
-    def trajectory_maneuvers(self):
+    def trajectory_maneuvers(self) -> tuple:
         """The candidates of the last prediction, in the order of `trajectories`."""
         return self.belief.own.maneuvers
 
     @property
-    def preferred(self):
+    def preferred(self) -> str:
         """The maneuver the last evaluation chose for this aircraft (its tag), or ''."""
         return self.choice.preferred
 
     @property
-    def active(self):
+    def active(self) -> str:
         """The maneuver being flown, or ''."""
         return self.activation.commitment.active
 
-    def masd(self, other_span):
+    def masd(self, other_span: float) -> float:
         """Return MASD = DSD + the two wing spans, m (eq. 9)."""
         return masd(self.dsd, self.wing_span, other_span)
 
     # ---- inputs ----------------------------------------------------------------------------
-    def update_tracks(self, time, ids, positions, velocities, cooperative, spans):
+    def update_tracks(self, time: float, ids: list, positions: NDArray[np.float64],
+                      velocities: NDArray[np.float64], cooperative: NDArray[np.bool_],
+                      spans: NDArray[np.float64]) -> None:
         """Take a surveillance picture of the other aircraft (true states, maybe noisy)."""
         self.belief.tracks.update(time, ids, positions, velocities, cooperative, spans)
 
-    def receive(self, message):
+    def receive(self, message: TrajectoryMessage) -> None:
         """Keep the latest accepted datalink message of each sender."""
         self.belief.messages[message.sender] = message
 
-    def set_threats(self, threats, now=None):
+    def set_threats(self, threats: 'list[Threat]', now: float | None = None) -> None:
         """Take the participants threats.ThreatManager chose (threat management)."""
         self.belief.set_threats(threats, now)
 
     # ---- modules 1 and 2: generation, prediction -------------------------------------------
-    def generate(self, time, position, velocity, bank, altitude):
+    def generate(self, time: float, position: ArrayLike, velocity: ArrayLike, bank: float,
+                 altitude: float) -> list[str]:
         """Choose three maneuver styles from the threats' geometry (generation)."""
         threats = self.belief.threats
         if not threats:
@@ -115,20 +128,23 @@ class Agent:
             last_preferred=self.active or self.preferred or None, altitude=altitude)
         return self.candidates
 
-    def prediction_requests(self, state, command_now, plan_row):
+    def prediction_requests(self, state: NDArray[np.float64], command_now: NDArray[np.float64],
+                            plan_row: NDArray[np.float64]) -> 'list[PredictionRequest]':
         """Return what to predict now from the dynamics state (prediction.requests_for)."""
         return requests_for(self.candidates, self.active, self.styles, state, self.params,
                             command_now, plan_row, self.cruise_speed)
 
-    def set_predictions(self, time, positions):
+    def set_predictions(self, time: float, positions: NDArray[np.float64]) -> None:
         """Take the predicted trajectories (R, K, 3) of `prediction_requests`."""
         keep_predictions(self.belief.own, time, self.candidates, self.active, positions)
 
-    def outgoing(self, position, velocity):
+    def outgoing(self, position: ArrayLike,
+                 velocity: ArrayLike) -> TrajectoryMessage | None:
         """Return the TrajectoryMessage to share now, or None when there is nothing to share."""
         own = self.belief.own
         if own.positions is None or not len(own.maneuvers):
             return None
+        assert own.time is not None and own.current is not None  # set with the positions
         self.sequence += 1
         return TrajectoryMessage(
             self.id, self.sequence, own.time, own.maneuvers, own.positions, self.preferred,
@@ -137,7 +153,7 @@ class Agent:
             None if own.recovery is None else own.recovery[0])
 
     # ---- modules 4 and 5: evaluation, activation --------------------------------------------
-    def evaluate(self, now, trigger='schedule'):
+    def evaluate(self, now: float, trigger: str = 'schedule') -> dict | None:
         """Score every combination, choose, tag, cross-check; return the decision (or None)."""
         choice, decision = choose(self.belief, self.id, self.wing_span, self.algorithm, now,
                                   trigger)
@@ -148,12 +164,14 @@ class Agent:
         self.choice = choice
         return decision
 
-    def predicted_minimum_ranges(self, own_positions, now, kind='chosen', others=None):
+    def predicted_minimum_ranges(self, own_positions: NDArray[np.float64], now: float,
+                                 kind: str = 'chosen',
+                                 others: Any = None) -> dict[str, tuple[float, float]]:
         """Return {aircraft: (PMR m, threshold m)} of an own trajectory (1, K, 3)."""
         return self.activation.predicted_minimum_ranges(self.belief, self.choice,
                                                         own_positions, now, kind, others)
 
-    def activate(self, now, plan):
+    def activate(self, now: float, plan: 'AutopilotCommand') -> 'AutopilotCommand | None':
         """Return the AutopilotCommand to fly now, or None to keep flying (activation.py).
 
         :param plan: the AutopilotCommand 'hold' of the aircraft's plan, to recover to
@@ -173,7 +191,9 @@ class Agent:
         return command
 
 
-def own_kinematics(state):
+def own_kinematics(
+        state: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], float,
+                                             float]:
     """Return (position m, velocity m/s, bank rad, altitude m) ENU of a dynamics state row."""
     values = state.tolist()  # plain floats: numpy scalars cost more than the arithmetic
     rotation = dyn.rotation_ned_from_frd(*values[dyn.X_Q0:dyn.X_Q3 + 1])

@@ -19,6 +19,7 @@ sequence).
 from dataclasses import dataclass, field
 from pathlib import Path
 import time as wallclock
+from typing import Any, Callable, TYPE_CHECKING
 
 import numpy as np
 
@@ -33,6 +34,12 @@ from .schedule import Schedule
 from .strategies import AircraftSetup, make_strategy
 from .tick import OwnState, Picture, run_tick
 from .world import World
+
+if TYPE_CHECKING:
+    from .algorithm_config import AlgorithmConfig
+    from .flight import AutopilotCommand
+    from .scenario import Scenario
+    from .world import Truth
 
 
 @dataclass
@@ -53,7 +60,7 @@ class EngineResult:
     datalink_by_receiver: dict = field(default_factory=dict)
 
     @property
-    def activations(self):
+    def activations(self) -> list[dict]:
         """Return the contract's activation list: t, id, maneuver (activations and switches)."""
         return [{'t': e['t'], 'id': e['id'], 'maneuver': e['maneuver']}
                 for e in self.events if e['kind'] in ('activation', 'switch')]
@@ -69,8 +76,11 @@ class Engine:
     :param strategy: the strategy's name (default: the algorithm config's)
     """
 
-    def __init__(self, scenario, config_dir, algorithm=None, seed=None, latency=None,
-                 loss=None, avoidance=True, jitter=None, strategy=None):
+    def __init__(self, scenario: 'Scenario', config_dir: str | Path,
+                 algorithm: 'AlgorithmConfig | None' = None, seed: int | None = None,
+                 latency: float | None = None, loss: float | None = None,
+                 avoidance: bool = True, jitter: float | None = None,
+                 strategy: str | None = None) -> None:
         self.scenario = scenario
         self.algorithm = with_scenario_surveillance(
             algorithm or load_algorithm_config(Path(config_dir) / 'algorithm.yaml'), scenario)
@@ -103,16 +113,17 @@ class Engine:
         self.agent_slot = np.full(len(self.ids), -1)
         self.agent_slot[self.agent_index] = np.arange(len(self.agent_index))
         self.total_ticks = round(scenario.duration / step)
-        self._truth = None  # the true state of the tick being run
+        self._truth: 'Truth | None' = None  # the true state of the tick being run
 
     # ---- the Transport of tick.run_tick ----------------------------------------------------
-    def deliver(self, tick):
+    def deliver(self, tick: int) -> None:
         """Hand the datalink copies due at `tick` to the agents' mailboxes."""
         self.receivers.deliver(tick)
 
-    def observe(self, tick):
+    def observe(self, tick: int) -> tuple[Picture, list[OwnState]]:
         """Return the Picture of the world at a tick, and each agent's OwnState."""
         truth = self._truth
+        assert truth is not None  # observe and send run inside run_tick, after run() set it
         picture = Picture(tick, self.schedule.time(tick), self.ids, truth.position,
                           truth.velocity, self.cooperative, self.spans)
         world = self.world
@@ -120,13 +131,14 @@ class Engine:
                         truth.position[i], truth.velocity[i]) for i in self.agent_index]
         return picture, own
 
-    def command(self, aircraft_id, command):
+    def command(self, aircraft_id: str, command: 'AutopilotCommand') -> None:
         """Make the world fly a command."""
         self.world.apply_command(aircraft_id, command)
 
-    def send(self, outgoing):
+    def send(self, outgoing: list) -> None:
         """Hand each message to every other agent in range; one channel call for all copies."""
         truth = self._truth
+        assert truth is not None
         positions = truth.position[self.agent_index]
         senders = np.array([self.world.index[agent.id] for agent, _ in outgoing])
         # (messages, receivers) distances at once
@@ -146,16 +158,17 @@ class Engine:
         self.receivers.hear_many(messages, message_k, receiver_k, delivered, delay)
 
     # ---- the run ----------------------------------------------------------------------------
-    def run(self, progress=None):
+    def run(self, progress: Callable[[float], Any] | None = None) -> EngineResult:
         """Fly the whole scenario; return an EngineResult. `progress(t)` is called each second."""
         started = wallclock.monotonic()
-        samples = {'t': [], 'p': [], 'v': [], 'q': [], 'w': [], 'b': []}
+        samples: dict[str, list] = {'t': [], 'p': [], 'v': [], 'q': [], 'w': [], 'b': []}
         for tick in range(self.total_ticks + 1):
             now = self.world.time
             sampled = tick % self.schedule.sample_period == 0
             # The true state is assembled only when something reads it (a sample, a module).
             truth = self.world.truth() if sampled or self.schedule.due(tick) else None
             if sampled:
+                assert truth is not None
                 samples['t'].append(now)
                 samples['p'].append(truth.position)
                 samples['v'].append(truth.velocity)
@@ -181,10 +194,10 @@ class Engine:
             np.array(samples['b']), events, decisions, self.datalink_counts(),
             wallclock.monotonic() - started, self.datalink_counts_by_receiver())
 
-    def datalink_counts(self):
+    def datalink_counts(self) -> dict:
         """Return summary.json's datalink counts, added up over the receivers."""
         return total_counts(self.datalink_counts_by_receiver().values())
 
-    def datalink_counts_by_receiver(self):
+    def datalink_counts_by_receiver(self) -> dict[str, dict]:
         """Return each receiving agent's datalink counts."""
         return {aircraft_id: self.receivers.counts(aircraft_id) for aircraft_id in self.agents}

@@ -14,13 +14,19 @@ from dataclasses import dataclass, field
 import functools
 import itertools
 import math
+from typing import TYPE_CHECKING
 
 import numba
 from numba.extending import register_jitable
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from . import agreement
 from .prediction import PRESENT_MOTION, uncertainty_radius
+
+if TYPE_CHECKING:
+    from .algorithm_config import AlgorithmConfig
+    from .belief import Belief
 
 register_jitable(inline='always')(uncertainty_radius)  # eq. 11, compiled from prediction's text
 
@@ -58,19 +64,19 @@ class Evaluation:
     pads: dict = field(default_factory=dict)  # (a, b) -> (Ma, Mb) PAD matrix, m
 
     @property
-    def best(self):
+    def best(self) -> dict[str, int]:
         """Return {member id: option index} of the best combination."""
         row = self.combinations[self.order[0]]
         return dict(zip(self.members, (int(v) for v in row)))
 
-    def pad(self, a, b, option_a, option_b):
+    def pad(self, a: str, b: str, option_a: int, option_b: int) -> float:
         """Return the PAD of members a, b flying the given options, m."""
         if (a, b) in self.pads:
             return float(self.pads[(a, b)][option_a, option_b])
         return float(self.pads[(b, a)][option_b, option_a])
 
 
-def common_grid(t0s, step, points):
+def common_grid(t0s: list[float], step: float, points: int) -> NDArray[np.float64]:
     """Return the instants, s, at which every member's trajectory has a point (read-only)."""
     return _grid(float(max(t0s)), float(min(t0s)), float(step), int(points))
 
@@ -125,7 +131,8 @@ def _pad_kernel(positions_i, t0_i, positions_j, t0_j, times, ud_a, ud_b, step):
     return out
 
 
-def pad_matrix(positions_i, t0_i, positions_j, t0_j, times, ud_a, ud_b, step):
+def pad_matrix(positions_i: ArrayLike, t0_i: float, positions_j: ArrayLike, t0_j: float,
+               times: ArrayLike, ud_a: float, ud_b: float, step: float) -> NDArray[np.float64]:
     """Return the (Mi, Mj) PAD matrix, m, of two members' options on common instants.
 
     Each trajectory (points at t0 + (k+1) step) is interpolated linearly at the common instants;
@@ -179,7 +186,8 @@ def _evaluate_kernel(positions, counts, t0s, times, ud_a, ud_b, step, combinatio
     return pads, overlap, depth, cost
 
 
-def evaluate(members, ud_a, ud_b, step, points):
+def evaluate(members: list[MemberOptions], ud_a: float, ud_b: float, step: float,
+             points: int) -> Evaluation:
     """Score every combination of the members' options; return an Evaluation.
 
     A member with `fixed` set contributes only that option.
@@ -215,7 +223,7 @@ def _combinations(choices):
     return combinations
 
 
-def combination_count(option_counts):
+def combination_count(option_counts: list[int]) -> int:
     """Return the number of combinations of members with these option counts (3^N for 3 each)."""
     return int(np.prod(option_counts)) if len(option_counts) else 0
 
@@ -235,13 +243,15 @@ class Choice:
     heard: set = field(default_factory=set)
 
 
-def members_of(belief, own_id, wing_span, horizon, points, now):
+def members_of(belief: 'Belief', own_id: str, wing_span: float, horizon: float, points: int,
+               now: float) -> list[MemberOptions]:
     """Return the MemberOptions of an evaluation: the aircraft itself, then its participants.
 
     A cooperative participant heard recently offers the trajectories it sent (fixed to the one it
     flies, if any); any other is flown straight on from its track (one option).
     """
     own = belief.own
+    assert own.positions is not None and own.time is not None  # choose() checked
     members = [MemberOptions(own_id, list(own.maneuvers), own.positions, own.time, wing_span)]
     for threat in belief.threats:
         message = belief.heard_from(threat.id, now)
@@ -257,7 +267,8 @@ def members_of(belief, own_id, wing_span, horizon, points, now):
     return members
 
 
-def choose(belief, own_id, wing_span, algorithm, now, trigger='schedule'):
+def choose(belief: 'Belief', own_id: str, wing_span: float, algorithm: 'AlgorithmConfig',
+           now: float, trigger: str = 'schedule') -> tuple[Choice, dict | None]:
     """Score every combination, choose, cross-check the tags (module 4); return (Choice, log).
 
     :param trigger: 'schedule' (the 4 Hz clock) or 'activation' (the check before a maneuver,
