@@ -38,9 +38,7 @@ def graph_plan(scenario, config_dir, agents, world_mode, rate, recording, metada
     :param agent_overrides: further agent parameters (seed, latency, strategy...)
     """
     from .topics import recorded
-    plan = [NodePlan('recorder', 'recorder', {
-        'output': str(recording), 'topics': recorded(scenario.aircraft_ids, agents),
-        'metadata': json.dumps(metadata), 'stop_when_quiet': 1.0})]
+    plan = []
     for aircraft_id in agents:
         plan.append(NodePlan(f'agent_{aircraft_id}', 'agent', {
             'id': aircraft_id, 'scenario_file': str(scenario.source),
@@ -50,6 +48,14 @@ def graph_plan(scenario, config_dir, agents, world_mode, rate, recording, metada
         'scenario_file': str(scenario.source), 'config_dir': str(config_dir),
         'real_time_factor': rate, 'wait_for_subscribers': 1, 'mode': world_mode,
         'agents': list(agents) or ['']}))
+    # As rosbag2 keeps the distro and what was recorded: the recording says how it was made.
+    recorder_metadata = {**metadata, 'ros_distro': os.environ.get('ROS_DISTRO', 'jazzy'),
+                         'rmw_implementation': os.environ.get('RMW_IMPLEMENTATION',
+                                                              'rmw_fastrtps_cpp'),
+                         'node_parameters': {node.name: node.parameters for node in plan}}
+    plan.insert(0, NodePlan('recorder', 'recorder', {
+        'output': str(recording), 'topics': recorded(scenario.aircraft_ids, agents),
+        'metadata': json.dumps(recorder_metadata), 'stop_when_quiet': 1.0}))
     return plan
 
 
