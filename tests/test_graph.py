@@ -478,3 +478,57 @@ def test_an_exported_campaign_encounter_flies_through_the_graph_to_its_row(tmp_p
     assert closest == row['min_distance']
     assert len(summary['activations']) == row['activations']
     assert summary['datalink']['dropped_by_reason']['lost'] > 0  # the lossy link was flown
+
+
+def test_foxglove_live_view_serves_the_running_graph(tmp_path, graph_env):
+    """Run with --foxglove 0: a WebSocket client subscribes to a truth topic and decodes it."""
+    import struct
+
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+    from tornado.ioloop import IOLoop
+    from tornado.websocket import websocket_connect
+
+    run = subprocess.Popen(CLI + ['run', 'head_on', '--mode', 'realtime', '--foxglove', '0',
+                                  '--out', str(tmp_path)], env=graph_env,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    port_file = tmp_path / 'run.mcap.foxglove'
+    try:
+        deadline = time.monotonic() + 120
+        while not port_file.exists() or not port_file.read_text().strip():
+            assert run.poll() is None and time.monotonic() < deadline, run.communicate()
+            time.sleep(0.2)
+        port = int(port_file.read_text())
+
+        async def first_truth():
+            connection = await websocket_connect(
+                f'ws://127.0.0.1:{port}',
+                subprotocols=['foxglove.sdk.v1', 'foxglove.websocket.v1'])
+            channel = None
+            while True:
+                message = await connection.read_message()
+                assert message is not None, 'the server closed the connection'
+                if isinstance(message, str):
+                    document = json.loads(message)
+                    for advertised in document.get('channels', []):
+                        if advertised['topic'] == '/A/truth' and channel is None:
+                            channel = advertised
+                            await connection.write_message(json.dumps({
+                                'op': 'subscribe',
+                                'subscriptions': [{'id': 1, 'channelId': advertised['id']}]}))
+                elif message[0] == 0x01:  # message data: subscription, log time, payload
+                    subscription, log_time = struct.unpack_from('<IQ', message, 1)
+                    connection.close()
+                    return channel, subscription, log_time, bytes(message[13:])
+
+        channel, subscription, log_time, payload = IOLoop.current().run_sync(
+            first_truth, timeout=90)
+        assert channel['encoding'] == 'cdr' and channel['schemaName'] == 'nav_msgs/msg/Odometry'
+        assert subscription == 1
+        odometry = deserialize_message(payload, Odometry)
+        assert odometry.header.frame_id == 'map' and odometry.child_frame_id == 'A/base_link'
+        stamp = odometry.header.stamp.sec * 1_000_000_000 + odometry.header.stamp.nanosec
+        assert log_time == stamp  # served on simulated time, as recorded
+    finally:
+        run.wait(timeout=180)
+    assert run.returncode == 0

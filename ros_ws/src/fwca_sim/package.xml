@@ -21,6 +21,7 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-mcap-ros2-support</exec_depend>
+  <exec_depend>python3-foxglove-sdk</exec_depend>
   <!-- the launch file's: ros2 launch fwca_sim swarm.launch.py (not needed by tools/fwca) -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

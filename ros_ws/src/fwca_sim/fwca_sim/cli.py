@@ -103,10 +103,14 @@ def command_run(options):
         'loss': -1.0 if options.loss is None else options.loss,
         **({'strategy': options.strategy} if options.strategy else {}),
         **_agent_params(options)}
+    plan = launcher.graph_plan(scenario, config_dir(), agents, world_mode, rate, mcap_path,
+                               metadata, overrides)
+    if options.foxglove is not None:
+        plan[0].parameters['foxglove_port'] = options.foxglove  # the recorder serves it
+        print(f'fwca: Foxglove live view: open ws://127.0.0.1:{options.foxglove or "<port>"} '
+              f'in Foxglove or Lichtblick', flush=True)
     processes = [launcher.Process(node.name, node.executable, node.parameters, out, env,
-                                  namespace=node.namespace)
-                 for node in launcher.graph_plan(scenario, config_dir(), agents, world_mode,
-                                                 rate, mcap_path, metadata, overrides)]
+                                  namespace=node.namespace) for node in plan]
     world = processes[-1]
     monitor = Monitor(env.get('ROS_DOMAIN_ID')).start()
     try:
@@ -473,6 +477,10 @@ def build_parser():
                      'missed deadlines reported')
     run.add_argument('--agent-param', action='append', metavar='NAME=VALUE',
                      help='set a ROS parameter of every agent (e.g. ud_a=0.5); repeatable')
+    run.add_argument('--foxglove', type=int, nargs='?', const=8765, default=None,
+                     metavar='PORT', help='serve the running graph live over the Foxglove '
+                     'WebSocket protocol (default port 8765; 0: any free port, written to '
+                     'DIR/run.mcap.foxglove)')
     run.add_argument('--domain-id', type=int, default=None,
                      help="ROS_DOMAIN_ID for the run (default: the environment's)")
     run.set_defaults(handler=command_run)

@@ -41,6 +41,43 @@ STAMPED_TYPES = {
     'fwca_msgs/msg/MissedDeadline'}
 
 
+class LiveView:
+    """The recorded topics served live over the Foxglove WebSocket protocol (foxglove-sdk).
+
+    Each recorded channel becomes a Foxglove channel with the same ros2msg schema and the CDR
+    bytes as they arrive, logged at their simulated time, so Foxglove or Lichtblick shows the
+    cones, tracks and /tf of a running graph. The port it serves on is logged and written to
+    `<output>.foxglove` for tools that started it with port 0.
+    """
+
+    def __init__(self, port, logger):
+        import foxglove
+        self._foxglove = foxglove
+        self.server = foxglove.start_server(name='fwca', host='127.0.0.1', port=port)
+        self.channels = {}
+        logger.info(f'Foxglove live view on ws://127.0.0.1:{self.server.port}')
+
+    @property
+    def port(self):
+        """Return the port served on."""
+        return self.server.port
+
+    def add(self, channel_id, topic, type_name):
+        """Advertise one recorded topic."""
+        schema = self._foxglove.Schema(name=type_name, encoding='ros2msg',
+                                       data=schema_text(type_name).encode())
+        self.channels[channel_id] = self._foxglove.Channel(topic, schema=schema,
+                                                           message_encoding='cdr')
+
+    def log(self, channel_id, data, log_time):
+        """Send one message's CDR bytes to the connected clients."""
+        self.channels[channel_id].log(bytes(data), log_time=log_time)
+
+    def stop(self):
+        """Stop serving."""
+        self.server.stop()
+
+
 def message_class(type_name):
     """Import the Python class of `pkg/msg/Type`."""
     package, _, name = type_name.split('/')
@@ -58,6 +95,9 @@ class RecorderNode(Node):
         metadata = self._declare('metadata', '{}', 'JSON object stored as the run metadata')
         self.discovery_period = self._declare('discovery_period', 0.5,
                                               'how often to look for new topics, s')
+        foxglove_port = self._declare(
+            'foxglove_port', -1, 'serve every recorded topic live over the Foxglove WebSocket '
+            'protocol on this port (0: any free port; -1: off)')
         self.quiet_after_finish = self._declare(
             'stop_when_quiet', 0.0, 'once the world reports the end, stop after this many s '
             'without a message (0: only on SIGINT/SIGTERM)')
@@ -87,6 +127,10 @@ class RecorderNode(Node):
         self.schemas = {}
         self.sequences = {}
         self.closed = False
+        self.live = LiveView(foxglove_port, self.get_logger()) if foxglove_port >= 0 else None
+        if self.live is not None:
+            with open(f'{output}.foxglove', 'w') as port_file:
+                port_file.write(f'{self.live.port}\n')
         for entry in start_topics:
             if entry:
                 topic, _, type_name = entry.partition(':')
@@ -111,6 +155,8 @@ class RecorderNode(Node):
                       'topic_type_hash': type_hash(type_name)})
         self.channels[topic] = channel_id
         self.sequences[channel_id] = 0
+        if self.live is not None:
+            self.live.add(channel_id, topic, type_name)
         if type_name in STAMPED_TYPES:
             self.stamped.add(channel_id)
         if type_name == 'rosgraph_msgs/msg/Clock':
@@ -164,6 +210,8 @@ class RecorderNode(Node):
                 self.clock_ns = max(self.clock_ns, log_time)
         self.writer.add_message(channel_id=channel_id, log_time=log_time, data=bytes(data),
                                 publish_time=now, sequence=self.sequences[channel_id])
+        if self.live is not None:
+            self.live.log(channel_id, data, log_time)
         self.last_write = time.monotonic()
         if channel_id == self.channels.get(self.datalink_topic):
             self.datalink_recorded += 1
@@ -200,9 +248,11 @@ class RecorderNode(Node):
         return now - self.last_write > self.quiet_after_finish
 
     def close(self):
-        """Finish the MCAP file (summary and index) so it is readable."""
+        """Finish the MCAP file (summary and index) so it is readable; stop the live view."""
         if not self.closed:
             self.closed = True
+            if self.live is not None:
+                self.live.stop()
             self.writer.finish()
             self.stream.close()
 
