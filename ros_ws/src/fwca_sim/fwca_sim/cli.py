@@ -134,8 +134,10 @@ def command_run(options):
     summary = _summarise(mcap_path, out)
     wall = time.monotonic() - wall_start
     _report_processes(processes, summary, out, wall)
-    print(f'fwca: {summary["sim_time"]} s simulated in {wall:.1f} s wall; recording '
-          f'{mcap_path}')
+    # One wall time per meaning: the flight's (summary.json), and the command's with start-up.
+    print(f'fwca: {summary["sim_time"]} s simulated; the flight took {summary["wall_time"]:.2f} s '
+          f'of wall time (summary.json wall_time), the whole command {wall:.1f} s with start-up '
+          f'and shutdown; recording {mcap_path}')
     return 0
 
 
