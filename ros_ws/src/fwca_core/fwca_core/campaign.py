@@ -373,7 +373,7 @@ class FlightTimeoutError(RuntimeError):
 def _fly(scenario, config_dir, algorithm, avoidance, time_limit, strategy):
     from .engine import Engine  # numba kernels load once per worker, at the first flight
     engine = Engine(scenario, config_dir, algorithm=algorithm, avoidance=avoidance,
-                    strategy=strategy)
+                    strategy=strategy, record='positions')  # judge() reads no more
     started = time.monotonic()
 
     def watchdog(now):

@@ -26,7 +26,7 @@ from . import dynamics as dyn
 from .airframe import P_WING_SPAN
 from .algorithm_config import load_algorithm_config, with_scenario_surveillance
 from .datalink import channel_config_for, DatalinkChannel
-from .flight import flu_from_frd
+from .flight import flu_from_frd, position_enu, truth_enu, velocity_enu
 from .receiver import ReceiverBank, total_counts
 from .scenario import dsd_of
 from .schedule import Schedule
@@ -67,10 +67,12 @@ class Engine:
     :param seed, latency, jitter, loss: override the scenario's datalink values when not None
     :param avoidance: False flies the baseline (no agents)
     :param strategy: the strategy's name (default: the algorithm config's)
+    :param record: 'full' samples every EngineResult array; 'positions' only times and
+        positions (a campaign's judge reads no more; the other sampled arrays come back empty)
     """
 
     def __init__(self, scenario, config_dir, algorithm=None, seed=None, latency=None,
-                 loss=None, avoidance=True, jitter=None, strategy=None):
+                 loss=None, avoidance=True, jitter=None, strategy=None, record='full'):
         self.scenario = scenario
         self.algorithm = with_scenario_surveillance(
             algorithm or load_algorithm_config(Path(config_dir) / 'algorithm.yaml'), scenario)
@@ -103,7 +105,8 @@ class Engine:
         self.agent_slot = np.full(len(self.ids), -1)
         self.agent_slot[self.agent_index] = np.arange(len(self.agent_index))
         self.total_ticks = round(scenario.duration / step)
-        self._truth = None  # the true state of the tick being run
+        self.record = record
+        self._truth = None  # the true (position, velocity) of the tick being run
 
     # ---- the Transport of tick.run_tick ----------------------------------------------------
     def deliver(self, tick):
@@ -112,12 +115,12 @@ class Engine:
 
     def observe(self, tick):
         """Return the Picture of the world at a tick, and each agent's OwnState."""
-        truth = self._truth
-        picture = Picture(tick, self.schedule.time(tick), self.ids, truth.position,
-                          truth.velocity, self.cooperative, self.spans)
+        position, velocity = self._truth
+        picture = Picture(tick, self.schedule.time(tick), self.ids, position,
+                          velocity, self.cooperative, self.spans)
         world = self.world
         own = [OwnState(i, world.states[i], world.commands[i], world.plans[i],
-                        truth.position[i], truth.velocity[i]) for i in self.agent_index]
+                        position[i], velocity[i]) for i in self.agent_index]
         return picture, own
 
     def command(self, aircraft_id, command):
@@ -126,11 +129,11 @@ class Engine:
 
     def send(self, outgoing):
         """Hand each message to every other agent in range; one channel call for all copies."""
-        truth = self._truth
-        positions = truth.position[self.agent_index]
+        position = self._truth[0]
+        positions = position[self.agent_index]
         senders = np.array([self.world.index[agent.id] for agent, _ in outgoing])
         # (messages, receivers) distances at once
-        distance = np.linalg.norm(positions[None, :, :] - truth.position[senders][:, None, :],
+        distance = np.linalg.norm(positions[None, :, :] - position[senders][:, None, :],
                                   axis=2)
         in_range = distance <= self.algorithm.datalink_range_m
         in_range[np.arange(len(outgoing)), self.agent_slot[senders]] = False  # not to itself
@@ -150,27 +153,41 @@ class Engine:
         """Fly the whole scenario; return an EngineResult. `progress(t)` is called each second."""
         started = wallclock.monotonic()
         samples = {'t': [], 'p': [], 'v': [], 'q': [], 'w': [], 'b': []}
+        full = self.record == 'full'
         for tick in range(self.total_ticks + 1):
             now = self.world.time
+            states = self.world.states
             sampled = tick % self.schedule.sample_period == 0
-            # The true state is assembled only when something reads it (a sample, a module).
-            truth = self.world.truth() if sampled or self.schedule.due(tick) else None
+            due = self.schedule.due(tick) if self.agents and tick < self.total_ticks else []
+            # The true state is assembled only as far as something reads it (a sample, a module).
+            velocity = None
             if sampled:
                 samples['t'].append(now)
-                samples['p'].append(truth.position)
-                samples['v'].append(truth.velocity)
-                samples['q'].append(truth.orientation)
-                samples['w'].append(truth.angular_velocity)
-                samples['b'].append(flu_from_frd(self.world.states[:, dyn.X_U:dyn.X_W + 1]))
+                if full:
+                    position, velocity, orientation, rates = truth_enu(states)
+                    samples['v'].append(velocity)
+                    samples['q'].append(orientation)
+                    samples['w'].append(rates)
+                    samples['b'].append(flu_from_frd(states[:, dyn.X_U:dyn.X_W + 1]))
+                else:
+                    position = position_enu(states)
+                samples['p'].append(position)
             if tick == self.total_ticks:
                 break
-            if self.agents:
-                self._truth = truth
-                run_tick(tick, self.schedule.due(tick), self.strategy, self.agent_list, self,
+            if due:
+                # A tick with no module due would only hand over datalink copies: they wait in
+                # the bank for the next tick that reads them, each judged at its own arrival
+                # tick (as a ROS agent's Receiver does), so the mailboxes read are the same.
+                if not sampled:
+                    position = position_enu(states)
+                self._truth = (position, velocity_enu(states) if velocity is None else velocity)
+                run_tick(tick, due, self.strategy, self.agent_list, self,
                          self.seed, self.algorithm.surveillance_noise_m)
             self.world.advance(1)
             if progress is not None and tick % round(1.0 / self.world.step_size) == 0:
                 progress(now)
+        if self.agents:
+            self.receivers.deliver(self.total_ticks - 1)  # what the counts of the last tick had
         events = sorted((e for a in self.agents.values() for e in a.events),
                         key=lambda e: (e['t'], e['id']))
         decisions = sorted((d for a in self.agents.values() for d in a.decisions),

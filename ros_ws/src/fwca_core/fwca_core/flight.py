@@ -86,16 +86,23 @@ def truth_enu(states):
 
     :param states: (N, STATE_SIZE) dynamics states
     """
+    orientation = _orientation_enu_flu(states[:, dyn.X_Q0:dyn.X_Q3 + 1])
+    rates_flu = flu_from_frd(states[:, dyn.X_P:dyn.X_R + 1])
+    return (position_enu(states), velocity_enu(states), orientation, rates_flu)
+
+
+def position_enu(states):
+    """Return the (N, 3) ENU positions, m, of (N, STATE_SIZE) dynamics states (truth_enu's)."""
+    return enu_from_ned(states[:, dyn.X_NORTH:dyn.X_DOWN + 1])
+
+
+def velocity_enu(states):
+    """Return the (N, 3) ENU velocities, m/s, of (N, STATE_SIZE) dynamics states (truth_enu's)."""
     quat_ned = states[:, dyn.X_Q0:dyn.X_Q3 + 1]
     # scipy, not dynamics.ned_from_frd: it normalises the quaternion first, and the recorded
     # truth (and, through a threshold met at t = 0, eight_aircraft's decisions) keeps its bits.
     rotation_ned_frd = Rotation.from_quat(quat_ned[:, [1, 2, 3, 0]])
-    velocity_body = states[:, dyn.X_U:dyn.X_W + 1]
-    velocity_ned = rotation_ned_frd.apply(velocity_body)
-    orientation = _orientation_enu_flu(quat_ned)
-    rates_flu = flu_from_frd(states[:, dyn.X_P:dyn.X_R + 1])
-    position = enu_from_ned(states[:, dyn.X_NORTH:dyn.X_DOWN + 1])
-    return position, enu_from_ned(velocity_ned), orientation, rates_flu
+    return enu_from_ned(rotation_ned_frd.apply(states[:, dyn.X_U:dyn.X_W + 1]))
 
 
 def command_row(command, state, params, speed=None):
