@@ -172,7 +172,25 @@ def present_load_factor(state, params, speed=None, iterations=6):
     return float(high)
 
 
+_TRIMS: dict = {}  # trim()'s arguments -> its (state, command): a campaign trims each twice
+_TRIMS_KEPT = 4096
+
+
 def trim(params, position_enu, heading, horizontal_speed, climb_rate=0.0, bank=0.0):
+    """Return _solve_trim(...), remembered: the same arguments always solve to the same bits."""
+    key = (np.asarray(params, dtype=float).tobytes(),
+           tuple(float(v) for v in position_enu), float(heading), float(horizontal_speed),
+           float(climb_rate), float(bank))
+    if key not in _TRIMS:
+        if len(_TRIMS) >= _TRIMS_KEPT:
+            _TRIMS.clear()
+        _TRIMS[key] = _solve_trim(params, position_enu, heading, horizontal_speed, climb_rate,
+                                  bank)
+    state, command = _TRIMS[key]
+    return state.copy(), command.copy()
+
+
+def _solve_trim(params, position_enu, heading, horizontal_speed, climb_rate=0.0, bank=0.0):
     """Return (state, command row) of steady straight flight: every derivative but position zero.
 
     :param params: airframe vector (Airframe.vector)
