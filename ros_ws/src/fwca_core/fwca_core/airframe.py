@@ -182,13 +182,24 @@ def _flatten(document, layout, where, path, problems, out):
         out[name] = value
 
 
+_LOADED: dict = {}  # (path, text) -> its Airframe (frozen): a campaign loads each per flight
+
+
 def load_airframe(path):
     """Load and validate one airframe YAML file; raise ConfigError naming file, field, problem."""
     path = Path(path)
     try:
-        document = yaml.safe_load(path.read_text())
+        text = path.read_text()
     except OSError as error:
         raise ConfigError([f'{path}: cannot read: {error.strerror}']) from None
+    if (str(path), text) not in _LOADED:
+        _LOADED[str(path), text] = _parse_airframe(path, text)
+    return _LOADED[str(path), text]
+
+
+def _parse_airframe(path, text):
+    try:
+        document = yaml.safe_load(text)
     except yaml.YAMLError as error:
         raise ConfigError([f'{path}: not valid YAML: {error}']) from None
     problems, values = [], {}
