@@ -451,6 +451,7 @@ def fly_encounter(spec, unit_index, config_dir=None):
         family, name, k = SCENARIO_FAMILY, Path(unit[1]).name, -1
     rows = []
     baseline = None
+    scenarios = {}  # condition index -> its Scenario (frozen), the same for both arms
     for condition in spec.conditions:
         for arm in ARMS:
             if arm == 'baseline' and baseline is not None:
@@ -459,7 +460,9 @@ def fly_encounter(spec, unit_index, config_dir=None):
             started = time.monotonic()
             scenario, trace = None, None
             try:
-                scenario = encounter_scenario(spec, unit, condition, config_dir)
+                scenario = scenarios.get(condition.index) or encounter_scenario(
+                    spec, unit, condition, config_dir)
+                scenarios[condition.index] = scenario
                 engine, result = _fly(scenario, config_dir, algorithm, arm == 'avoidance',
                                       spec.time_limit, condition.strategy)
                 outcome, error = judge(engine, result, scenario, algorithm), None
