@@ -56,6 +56,7 @@ class Agent:
         self.candidates = []
         self.sequence = 0
         self.decisions = []
+        self.log_decisions = True  # False: keep no decision log (it is no input to any decision)
 
     # ---- what the transports and viewers read ------------------------------------------
     @property
@@ -140,10 +141,10 @@ class Agent:
     def evaluate(self, now, trigger='schedule'):
         """Score every combination, choose, tag, cross-check; return the decision (or None)."""
         choice, decision = choose(self.belief, self.id, self.wing_span, self.algorithm, now,
-                                  trigger)
+                                  trigger, self.log_decisions)
         if decision is None:
             choice.heard = self.choice.heard
-        else:
+        elif self.log_decisions:
             self.decisions.append(decision)
         self.choice = choice
         return decision

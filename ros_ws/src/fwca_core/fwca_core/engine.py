@@ -69,6 +69,7 @@ class Engine:
     :param strategy: the strategy's name (default: the algorithm config's)
     :param record: 'full' samples every EngineResult array; 'positions' only times and
         positions (a campaign's judge reads no more; the other sampled arrays come back empty)
+        and keeps no decision log (agents with `log_decisions`; no decision reads the log)
     """
 
     def __init__(self, scenario, config_dir, algorithm=None, seed=None, latency=None,
@@ -100,6 +101,10 @@ class Engine:
                               self.spans[i], self.dsd),
                 mailbox=self.receivers.mailbox(aircraft_id))
         self.agent_list = list(self.agents.values())
+        if record != 'full':
+            for agent in self.agent_list:
+                if hasattr(agent, 'log_decisions'):
+                    agent.log_decisions = False
         self.agent_index = [self.world.index[a] for a in self.agents]
         # world index -> position among the agents (-1: no agent)
         self.agent_slot = np.full(len(self.ids), -1)

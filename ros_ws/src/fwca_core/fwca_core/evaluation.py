@@ -257,11 +257,13 @@ def members_of(belief, own_id, wing_span, horizon, points, now):
     return members
 
 
-def choose(belief, own_id, wing_span, algorithm, now, trigger='schedule'):
+def choose(belief, own_id, wing_span, algorithm, now, trigger='schedule', log=True):
     """Score every combination, choose, cross-check the tags (module 4); return (Choice, log).
 
     :param trigger: 'schedule' (the 4 Hz clock) or 'activation' (the check before a maneuver,
         which takes every participant's tag as fixed and picks the best reply to them)
+    :param log: False returns {} for the log entry instead of building it (nothing decided
+        reads the log; a campaign keeps none)
     :returns: the Choice, and the decision log entry (None when there was nothing to evaluate)
     """
     if not belief.threats or belief.own.positions is None:
@@ -282,6 +284,8 @@ def choose(belief, own_id, wing_span, algorithm, now, trigger='schedule'):
         solution = _named(members, result.best)
         resolution = 'follow'
     choice = Choice(solution, solution[own_id], not disputed, heard)
+    if not log:
+        return choice, {}
     decision = {
         't': round(now, 3), 'id': own_id, 'module': 'evaluation', 'trigger': trigger,
         'participants': [t.id for t in belief.threats],
