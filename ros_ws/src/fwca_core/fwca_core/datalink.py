@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .draws import normals, scalar_normal, scalar_uniform, stable_id_key, uniforms
+from .draws import box_muller, scalar_normal, scalar_uniform, stable_id_key, uniforms_of_streams
 
 # Independent streams of draws for one message: one uniform each.
 STREAM_LOSS = 0
@@ -113,9 +113,10 @@ class DatalinkChannel:
         s, >= 0); the delay is drawn for lost copies too, so it does not depend on the loss.
         """
         cfg = self.config
-        args = (cfg.seed, sender_keys, receiver_keys, sequences)
-        delivered = uniforms(*args, stream=STREAM_LOSS) >= cfg.loss  # P(u < loss) = loss
-        normal = normals(*args, streams=DELAY_STREAMS)
+        loss_u, radius_u, angle_u = uniforms_of_streams(
+            cfg.seed, sender_keys, receiver_keys, sequences, (STREAM_LOSS, *DELAY_STREAMS))
+        delivered = loss_u >= cfg.loss  # P(u < loss) = loss
+        normal = box_muller(radius_u, angle_u)  # normals(..., streams=DELAY_STREAMS)
         delay = np.maximum(cfg.latency + cfg.jitter * normal, 0.0)
         return delivered, delay
 

@@ -83,6 +83,21 @@ def uniforms(seed, first, second, third, stream=0):
     return ((h >> _SHIFT_11).astype(np.float64) * UNIT_53).reshape(shape)
 
 
+def uniforms_of_streams(seed, first, second, third, streams):
+    """Return [uniforms(seed, first, second, third, s) for s in streams] (int streams).
+
+    The same bits, with the seed and the three words absorbed once for all the streams.
+    """
+    words = np.broadcast_arrays(*(_as_u64(w) for w in (first, second, third)))
+    shape = np.broadcast_shapes(*(np.shape(w) for w in (first, second, third)))
+    with np.errstate(over='ignore'):
+        h = _mix(np.full(words[0].shape, int(seed) & MASK64, dtype=np.uint64) + GOLDEN_GAMMA)
+        for word in words:
+            h = _mix((h ^ word) + GOLDEN_GAMMA)
+        return [((_mix((h ^ _as_u64(int(s))) + GOLDEN_GAMMA) >> _SHIFT_11).astype(np.float64)
+                 * UNIT_53).reshape(shape) for s in streams]
+
+
 def _scalar_mix(z):
     """Apply the splitmix64 finalizer to one Python int (wrapping at 64 bits)."""
     z = ((z ^ (z >> 30)) * int(MIX_MULTIPLIER_1)) & MASK64
@@ -105,9 +120,15 @@ def normals(seed, first, second, third, streams):
     :param streams: (radius stream, angle stream); the other arguments as uniforms()'s
     """
     radius_stream, angle_stream = streams
+    return box_muller(uniforms(seed, first, second, third, radius_stream),
+                      uniforms(seed, first, second, third, angle_stream))
+
+
+def box_muller(radius_u, angle_u):
+    """Return the standard normals of normals() from its two streams' uniforms."""
     # 1 - u is in (0, 1], so the logarithm is finite.
-    radius = np.sqrt(-2.0 * np.log1p(-uniforms(seed, first, second, third, radius_stream)))
-    return radius * np.cos(2.0 * math.pi * uniforms(seed, first, second, third, angle_stream))
+    radius = np.sqrt(-2.0 * np.log1p(-radius_u))
+    return radius * np.cos(2.0 * math.pi * angle_u)
 
 
 def scalar_normal(seed, words, streams):
