@@ -66,6 +66,7 @@ class Agent:
         self.candidates: list[str] = []
         self.sequence = 0
         self.decisions: list[dict] = []
+        self.log_decisions = True  # False: keep no decision log (it is no input to any decision)
 
     # ---- what the transports and viewers read ------------------------------------------
     @property
@@ -156,10 +157,10 @@ class Agent:
     def evaluate(self, now: float, trigger: str = 'schedule') -> dict | None:
         """Score every combination, choose, tag, cross-check; return the decision (or None)."""
         choice, decision = choose(self.belief, self.id, self.wing_span, self.algorithm, now,
-                                  trigger)
+                                  trigger, self.log_decisions)
         if decision is None:
             choice.heard = self.choice.heard
-        else:
+        elif self.log_decisions:
             self.decisions.append(decision)
         self.choice = choice
         return decision

@@ -384,7 +384,7 @@ class FlightTimeoutError(RuntimeError):
 def _fly(scenario, config_dir, algorithm, avoidance, time_limit, strategy):
     from .engine import Engine  # numba kernels load once per worker, at the first flight
     engine = Engine(scenario, config_dir, algorithm=algorithm, avoidance=avoidance,
-                    strategy=strategy)
+                    strategy=strategy, record='positions')  # judge() reads no more
     started = time.monotonic()
 
     def watchdog(now):
@@ -464,6 +464,7 @@ def fly_encounter(spec: CampaignSpec, unit_index: int,
         family, name, k = SCENARIO_FAMILY, Path(unit[1]).name, -1
     rows = []
     baseline = None
+    scenarios: dict[int, Any] = {}  # condition index -> its Scenario (frozen), both arms
     for condition in spec.conditions:
         for arm in ARMS:
             if arm == 'baseline' and baseline is not None:
@@ -472,7 +473,9 @@ def fly_encounter(spec: CampaignSpec, unit_index: int,
             started = time.monotonic()
             scenario, trace = None, None
             try:
-                scenario = encounter_scenario(spec, unit, condition, config_dir)
+                scenario = scenarios.get(condition.index) or encounter_scenario(
+                    spec, unit, condition, config_dir)
+                scenarios[condition.index] = scenario
                 engine, result = _fly(scenario, config_dir, algorithm, arm == 'avoidance',
                                       spec.time_limit, condition.strategy)
                 outcome, error = judge(engine, result, scenario, algorithm), None

@@ -268,11 +268,13 @@ def members_of(belief: 'Belief', own_id: str, wing_span: float, horizon: float, 
 
 
 def choose(belief: 'Belief', own_id: str, wing_span: float, algorithm: 'AlgorithmConfig',
-           now: float, trigger: str = 'schedule') -> tuple[Choice, dict | None]:
+           now: float, trigger: str = 'schedule', log: bool = True) -> tuple[Choice, dict | None]:
     """Score every combination, choose, cross-check the tags (module 4); return (Choice, log).
 
     :param trigger: 'schedule' (the 4 Hz clock) or 'activation' (the check before a maneuver,
         which takes every participant's tag as fixed and picks the best reply to them)
+    :param log: False returns {} for the log entry instead of building it (nothing decided
+        reads the log; a campaign keeps none)
     :returns: the Choice, and the decision log entry (None when there was nothing to evaluate)
     """
     if not belief.threats or belief.own.positions is None:
@@ -293,6 +295,8 @@ def choose(belief: 'Belief', own_id: str, wing_span: float, algorithm: 'Algorith
         solution = _named(members, result.best)
         resolution = 'follow'
     choice = Choice(solution, solution[own_id], not disputed, heard)
+    if not log:
+        return choice, {}
     decision = {
         't': round(now, 3), 'id': own_id, 'module': 'evaluation', 'trigger': trigger,
         'participants': [t.id for t in belief.threats],
