@@ -2,6 +2,7 @@
 
 import pytest
 
+from fwca_core.strategies import strategy_names
 from fwca_sim import cli
 
 
@@ -28,7 +29,8 @@ def test_report_of_a_missing_or_damaged_recording_is_one_line(tmp_path, capsys):
     ('--loss', '2', '--loss: must be in [0, 1], got 2.0'),
     ('--jitter', '-0.1', '--jitter: must be >= 0 s, got -0.1'),
     ('--latency', '-1', '--latency: must be >= 0 s, got -1.0'),
-    ('--strategy', 'voodoo', "--strategy: unknown strategy 'voodoo'; known: paper"),
+    ('--strategy', 'voodoo', "--strategy: unknown strategy 'voodoo'; known: "
+     + ', '.join(strategy_names())),
 ])
 def test_sim_with_a_bad_override_creates_nothing(tmp_path, capsys, option, value, message):
     """A bad datalink override stops sim before its output folder exists."""
