@@ -112,8 +112,7 @@ class Engine:
         self.agent_list = list(self.agents.values())
         if record != 'full':
             for agent in self.agent_list:
-                if hasattr(agent, 'log_decisions'):
-                    agent.log_decisions = False
+                agent.log_decisions = False
         self.agent_index = [self.world.index[a] for a in self.agents]
         # world index -> position among the agents (-1: no agent)
         self.agent_slot = np.full(len(self.ids), -1)

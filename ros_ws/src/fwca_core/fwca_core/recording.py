@@ -89,14 +89,18 @@ def read_truth(path: str | Path, ids: Sequence[str] | None = None) -> TruthTrack
     return TruthTracks(list(ids), times, positions)
 
 
-# The offered QoS rosbag2 stores per channel, of the graph's publishers (fwca_sim.topics
-# LOSSLESS: reliable, KEEP_ALL, volatile); the in-process engine's recordings carry the same.
-LOSSLESS_QOS_YAML = (
-    '- history: 2\n  depth: 0\n  reliability: 1\n  durability: 2\n'
-    '  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n'
-    '  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n'
-    '  liveliness: 1\n  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n'
-    '  avoid_ros_namespace_conventions: false\n')
+def qos_yaml(history: int, depth: int, reliability: int, durability: int) -> str:
+    """Return the offered-QoS YAML rosbag2 stores in a channel's metadata (rmw enum values)."""
+    infinite = '    sec: 2147483647\n    nsec: 4294967295\n'
+    return (f'- history: {history}\n  depth: {depth}\n  reliability: {reliability}\n'
+            f'  durability: {durability}\n  deadline:\n{infinite}  lifespan:\n{infinite}'
+            f'  liveliness: 1\n  liveliness_lease_duration:\n{infinite}'
+            '  avoid_ros_namespace_conventions: false\n')
+
+
+# The graph's publishers' QoS (fwca_sim.topics LOSSLESS: KEEP_ALL, reliable, volatile); the
+# in-process engine's recordings carry the same.
+LOSSLESS_QOS_YAML = qos_yaml(2, 0, 1, 2)
 WORLD_STATUS_TOPIC = '/world/status'  # std_msgs/String, JSON: the world's start and end (any
 # namespace: matched as a suffix)
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from fwca_core import recording
 from fwca_core.recording import DATALINK_STATS_SUFFIX, DECISIONS_TOPIC, EVENTS_TOPIC
 
 # Reliable and unbounded: the recorder and the lockstep protocol lose nothing (a KEEP_LAST
@@ -103,14 +104,9 @@ def declared(name: str, namespace: str = '/') -> Topic | None:
 
 def qos_yaml(profile: QoSProfile) -> str:
     """Return the offered-QoS YAML rosbag2 stores in a channel's metadata, for one profile."""
-    infinite = '    sec: 2147483647\n    nsec: 4294967295\n'
     depth = 0 if profile.history == HistoryPolicy.KEEP_ALL else profile.depth
-    return (f'- history: {int(profile.history)}\n  depth: {depth}\n'
-            f'  reliability: {int(profile.reliability)}\n'
-            f'  durability: {int(profile.durability)}\n'
-            f'  deadline:\n{infinite}  lifespan:\n{infinite}  liveliness: 1\n'
-            f'  liveliness_lease_duration:\n{infinite}'
-            '  avoid_ros_namespace_conventions: false\n')
+    return recording.qos_yaml(int(profile.history), depth, int(profile.reliability),
+                              int(profile.durability))
 
 
 def recorded(aircraft_ids, agent_ids) -> list[str]:

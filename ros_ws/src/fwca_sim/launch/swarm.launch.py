@@ -7,6 +7,7 @@ agent per cooperative aircraft (namespace /<id>) and the world, on a full ROS 2 
 `strategy:=NAME` picks the collision-avoidance strategy (default: config/algorithm.yaml's).
 """
 
+from argparse import Namespace
 from pathlib import Path
 
 from launch import LaunchDescription
@@ -18,6 +19,7 @@ from launch_ros.actions import Node
 def _nodes(context):
     from fwca_core.paths import config_dir
     from fwca_core.scenario import load_scenario
+    from fwca_sim.cli import run_metadata
     from fwca_sim.launcher import graph_plan
     scenario = load_scenario(LaunchConfiguration('scenario').perform(context), config_dir())
     mode = LaunchConfiguration('mode').perform(context)
@@ -25,11 +27,9 @@ def _nodes(context):
     out = Path(LaunchConfiguration('out').perform(context) or '.')
     out.mkdir(parents=True, exist_ok=True)
     agents = [s.id for s in scenario.aircraft if s.cooperative]
-    metadata = {'scenario': scenario.name, 'scenario_file': str(scenario.source),
-                'aircraft': list(scenario.aircraft_ids), 'duration': scenario.duration,
-                'safe_distance': scenario.safe_distance, 'avoidance': True, 'mode': mode,
-                'seed': None, 'strategy': strategy or None, 'engine': 'ros2 launch',
-                'agents': agents, 'world_mode': mode}
+    metadata = run_metadata(scenario, Namespace(no_ca=False, mode=mode, seed=None,
+                                                strategy=strategy or None))
+    metadata.update(engine='ros2 launch', agents=agents, world_mode=mode)
     rate = 1.0 if mode == 'realtime' else 0.0
     plan = graph_plan(scenario, config_dir(), agents, mode, rate, out / 'run.mcap', metadata,
                       {'strategy': strategy} if strategy else None)

@@ -40,6 +40,8 @@ class StrategyAgent(Protocol):
     def decisions(self) -> list:
         """Its decision log."""
 
+    log_decisions: bool  # False: keep no decision log (campaigns; no decision reads it)
+
     @property
     def trajectories(self) -> Any:
         """Its planned trajectories (M, K, 3) m ENU for viewers, or None."""

@@ -164,6 +164,7 @@ class MVPAgent:
         self.flown: tuple[float, float] | None = None
         self.events: list[dict[str, Any]] = []
         self.decisions: list[dict[str, Any]] = []
+        self.log_decisions = True  # False: keep no decision log (no decision reads it)
 
     def zone(self, other_span: float) -> float:
         """Return the protected radius (= half-height), m: MASD + the lag allowance."""
@@ -219,11 +220,13 @@ class MVPAgent:
         self.flown = (heading, climb)
         self.events.append({'t': round(now, 3), 'id': self.id, 'kind': kind,
                             'maneuver': MANEUVER, 'ranges': {}})
-        self.decisions.append({
-            't': round(now, 3), 'id': self.id, 'module': 'mvp', 'conflicts': sorted(conflicts),
-            'resolving': sorted(self.resolving), 'dv': [round(float(v), 3) for v in dv],
-            'heading_deg': round(math.degrees(heading), 3),
-            'flight_path_deg': round(math.degrees(climb), 3)})
+        if self.log_decisions:
+            self.decisions.append({
+                't': round(now, 3), 'id': self.id, 'module': 'mvp',
+                'conflicts': sorted(conflicts), 'resolving': sorted(self.resolving),
+                'dv': [round(float(v), 3) for v in dv],
+                'heading_deg': round(math.degrees(heading), 3),
+                'flight_path_deg': round(math.degrees(climb), 3)})
         return self._command(heading, climb, own)
 
     def _command(self, heading, climb, own):
