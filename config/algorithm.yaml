@@ -5,9 +5,11 @@
 # Trajectories Prediction"); "ALGORITHM.md"
 # is the project's close reading of it, which wins where the two disagree.
 
-# The collision-avoidance strategy flown (docs/algorithm.md): `paper` is the source paper's
-# algorithm as published; `--strategy NAME` on run, sim and campaign overrides this.
-strategy: paper
+# The collision-avoidance strategy flown (docs/algorithm.md): `joint` (the default: one decision
+# per conflict cluster, committed with priorities), `paper` (the source paper's algorithm as
+# published) or `mvp` (BlueSky's Modified Voltage Potential, the yardstick); `--strategy NAME`
+# on run, sim and campaign overrides this.
+strategy: joint
 # Each strategy's own parameters, by strategy name (docs/algorithm.md lists them); the values
 # below this section are the paper's and the shared world's.
 strategies: {}

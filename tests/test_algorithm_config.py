@@ -177,11 +177,11 @@ def test_missing_config_file(tmp_path):
     assert caught.value.problems == [f'{path}: top level: cannot read: No such file or directory']
 
 
-def test_the_strategy_defaults_to_the_paper_and_its_parameters_are_declared():
-    """strategy: paper in the shipped file; every tunable field carries type, range, text."""
+def test_the_strategy_defaults_to_joint_and_its_parameters_are_declared():
+    """strategy: joint in the shipped file; every tunable field carries type, range, text."""
     from fwca_core.parameters import parameter_specs
     config = load_algorithm_config()
-    assert config.strategy == 'paper' and 'paper' in config.strategy_parameters
+    assert config.strategy == 'joint' and 'paper' in config.strategy_parameters
     specs = {spec.name: spec for spec in parameter_specs(config)}
     assert specs['prediction_points'].type is int and specs['prediction_points'].low == 2
     assert specs['ud_a'].type is float and specs['ud_a'].default == pytest.approx(0.425)

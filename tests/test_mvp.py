@@ -18,7 +18,7 @@ R = 60.0  # m, protected radius and half-height of these tests
 
 def test_mvp_is_registered_beside_the_paper():
     """Both strategies are chosen by name through the one registry."""
-    assert strategy_names()[:2] == ('paper', 'mvp')
+    assert {'paper', 'mvp'} <= set(strategy_names())
 
 
 def test_detection_of_a_head_on_pair_in_closed_form():

@@ -1,4 +1,5 @@
-# docs/SAFETY.md's headline campaign: every family, 2 to 16 aircraft, the default link.
+# docs/SAFETY.md's headline campaign: every family, 2 to 16 aircraft, the default link, flown
+# by the paper's strategy (headline_joint.yaml and headline_mvp.yaml fly the same encounters).
 # Flown by tools/make_safety into docs/safety/headline/ (format: docs/campaigns.md).
 name: headline
 seed: 2026
@@ -10,3 +11,4 @@ conditions:
   latency: [0.05]        # s
   jitter: [0.01]         # s
   loss: [0.05]
+  strategy: [paper]

@@ -10,3 +10,4 @@ conditions:
   latency: [0.0, 0.1, 0.25, 0.5]   # s
   jitter: [0.0]                    # s
   loss: [0.0, 0.1, 0.3]
+  strategy: [paper]

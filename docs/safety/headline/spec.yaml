@@ -19,3 +19,5 @@ conditions:
   - 0.01
   loss:
   - 0.05
+  strategy:
+  - paper

@@ -24,3 +24,5 @@ conditions:
   - 0.0
   - 0.1
   - 0.3
+  strategy:
+  - paper

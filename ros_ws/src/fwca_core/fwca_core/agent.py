@@ -75,6 +75,11 @@ class Agent:
         return self.activation.events
 
     @property
+    def counters(self) -> dict[str, int]:
+        """No coordination counts: the paper's cross-check agrees by construction."""
+        return {}
+
+    @property
     def trajectories(self) -> NDArray[np.float64] | None:
         """(M, K, 3) m ENU: the candidates' trajectories of the last prediction, or None."""
         return self.belief.own.positions

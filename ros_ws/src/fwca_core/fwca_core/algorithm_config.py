@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import math
 from pathlib import Path
 import re
-from typing import TYPE_CHECKING
+from typing import Any, TYPE_CHECKING
 
 from . import paths
 from .errors import ConfigError
@@ -48,7 +48,7 @@ _LAYOUT = {
     'strategy': None,
     'strategies': None,
 }
-_OPTIONAL = ('strategy', 'strategies')  # default: the paper, with no strategy settings
+_OPTIONAL = ('strategy', 'strategies')  # default: strategies.DEFAULT_STRATEGY, no settings
 _MANEUVER_KEYS = ('id', 'bank_increment_deg', 'load_factor')
 
 
@@ -120,7 +120,7 @@ class AlgorithmConfig:
         'a switch must improve the PMR by at least this much, m', low=0.0))
     source: Path
     # the strategy flown (strategies.REGISTRY name), and each strategy's own parameters
-    strategy: str = 'paper'
+    strategy: str = 'joint'
     strategy_parameters: dict = field(default_factory=dict)
 
     @property
@@ -346,10 +346,11 @@ class _ConfigChecker(Checker):
 
 
 
-def masd(dsd_m: float, span_a_m: float, span_b_m: float) -> float:
+def masd(dsd_m: float, span_a_m: Any, span_b_m: Any) -> Any:
     """Return the minimum acceptable separation distance of two aircraft, m (paper eq. 9).
 
-    MASD = DSD + the two wing spans, summed in that order.
+    MASD = DSD + the two wing spans, summed in that order (spans floats, or arrays that
+    broadcast: a float, or an array of every pair's MASD).
     """
     return dsd_m + span_a_m + span_b_m
 

@@ -38,6 +38,7 @@ from .encounters import (
 from .errors import ConfigError
 from .scenario import load_scenario, Scenario, scenario_from_dict, ScenarioError
 from .strategies import strategy_names
+from .strategies.base import COUNTERS
 from .strict_yaml import Checker, describe, read_yaml, SEQUENCES
 from .summary import pairwise_minima
 
@@ -430,12 +431,22 @@ def judge(engine: 'Engine', result: 'EngineResult', scenario: Scenario,
             'nmac': nmac, 'collision': collision,
             'activations': len(result.activations),
             'maneuvered': len({e['id'] for e in result.events if e['kind'] == 'activation'}),
-            'switches': switches, 'reversals': reversals}
+            'switches': switches, 'reversals': reversals, **coordination_counts(engine)}
+
+
+def coordination_counts(engine: 'Engine') -> dict[str, int | None]:
+    """Return each base.COUNTERS count summed over the agents (None: none keeps it)."""
+    counts: dict[str, int | None] = dict.fromkeys(COUNTERS)
+    for agent in engine.agent_list:
+        for name, value in agent.counters.items():
+            counts[name] = (counts[name] or 0) + int(value)
+    return counts
 
 
 _EMPTY_OUTCOME = {'min_distance': math.nan, 'closest_pair': '', 't_closest': math.nan,
                   'los': None, 'nmac': None, 'collision': None, 'activations': 0,
-                  'maneuvered': 0, 'switches': 0, 'reversals': 0}
+                  'maneuvered': 0, 'switches': 0, 'reversals': 0,
+                  **dict.fromkeys(COUNTERS)}
 
 
 # config dir -> AlgorithmConfig, loaded once per worker process

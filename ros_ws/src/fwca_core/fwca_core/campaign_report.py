@@ -87,7 +87,7 @@ class _Pairs:
 
     def column(self, arm, name):
         rows = self.a if arm == 'avoidance' else self.b
-        return np.array([r[name] for r in rows])
+        return np.array([r.get(name) for r in rows])
 
     def subset(self, keep):
         out = _Pairs([])
@@ -120,6 +120,17 @@ def summarise(pairs):
                                                                    'activations').mean(), 3)
         entry['switches'] = int(pairs.column('avoidance', 'switches').sum())
         entry['reversals'] = int(pairs.column('avoidance', 'reversals').sum())
+        checks = [v for v in pairs.column('avoidance', 'agreement_checks').tolist()
+                  if v is not None and not (isinstance(v, float) and math.isnan(v))]
+        if checks:
+            disagreements = int(np.nansum(np.array(
+                pairs.column('avoidance', 'disagreements'), dtype=float)))
+            entry['agreement_checks'] = int(sum(checks))
+            entry['disagreements'] = disagreements
+            entry['disagreement_rate'] = _rounded(disagreements / sum(checks)) \
+                if sum(checks) else None
+            entry['liars_caught'] = int(np.nansum(np.array(
+                pairs.column('avoidance', 'liars_caught'), dtype=float)))
         entry['min_distance_avoidance'] = _rounded(pairs.column('avoidance',
                                                                 'min_distance').min(), 2)
         near = pairs.subset(pairs.column('avoidance', 'family') == 'near_miss')
@@ -132,6 +143,14 @@ def summarise(pairs):
                                            for v in clopper_pearson(nuisance, len(near))]
     entry['errors'] = pairs.errors
     return entry
+
+
+def _disagreement(entry):
+    """Return 'disagreements of checks (rate)', or '-' for a strategy that counts none."""
+    if entry.get('disagreement_rate') is None:
+        return '-'
+    return (f'{entry["disagreements"]} of {entry["agreement_checks"]} '
+            f'({100 * entry["disagreement_rate"]:.2f} %)')
 
 
 def _condition_keys(rows):
@@ -226,8 +245,9 @@ def report_markdown(report, out, title):
     lines += _table('By number of aircraft', list(report['by_n'].items()), 'N')
     lines += ['### Nuisance, maneuvers, switches', '',
               '| condition | near-miss encounters | with an activation (nuisance) | '
-              'maneuvered / encounter | activations / encounter | switches | reversals |',
-              '| --- | ---: | ---: | ---: | ---: | ---: | ---: |']
+              'maneuvered / encounter | activations / encounter | switches | reversals | '
+              'disagreement at activation | liars caught |',
+              '| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
     for c in report['conditions'] + [{'condition': 'all', **o}]:
         name = condition_label(c) if 'latency' in c else 'all'
         nuisance = '-' if 'nuisance_rate' not in c else \
@@ -236,7 +256,8 @@ def report_markdown(report, out, title):
         lines.append(f'| {name} | {c.get("near_miss_encounters", 0)} | {nuisance} | '
                      f'{c.get("maneuvered_per_encounter", "-")} | '
                      f'{c.get("activations_per_encounter", "-")} | {c.get("switches", 0)} | '
-                     f'{c.get("reversals", 0)} |')
+                     f'{c.get("reversals", 0)} | {_disagreement(c)} | '
+                     f'{c.get("liars_caught", "-")} |')
     lines += ['', f'### The {WORST_LISTED} worst encounters (avoidance arm)', '',
               '| encounter | family | N | condition | min distance m | pair | t s | replay |',
               '| --- | --- | ---: | ---: | ---: | --- | ---: | --- |']

@@ -61,8 +61,13 @@ SCHEMA = pa.schema([
     ('nmac', pa.bool_()), ('collision', pa.bool_()), ('activations', pa.int64()),
     ('maneuvered', pa.int64()), ('switches', pa.int64()), ('reversals', pa.int64()),
     ('error', pa.string()), ('wall_s', pa.float64()),
+    ('agreement_checks', pa.int64()), ('disagreements', pa.int64()),
+    ('liars_caught', pa.int64()),
 ])
 TIMING_COLUMNS = ('wall_s',)
+# Columns added after campaigns had been flown: a stored null there is "not recorded yet",
+# which a resumed campaign does not count as a changed result.
+LATER_COLUMNS = ('agreement_checks', 'disagreements', 'liars_caught')
 
 
 def _worker_digest(config_dir=None):
@@ -314,6 +319,7 @@ def _check_same_results(client, spec, out, unit):
     for row in again:
         before = stored[(row['condition'], row['arm'])]
         changed = sorted(key for key in before if key not in TIMING_COLUMNS
+                         and not (key in LATER_COLUMNS and before[key] is None)
                          and not _same(before[key], row[key]))
         if changed:
             raise CampaignError([f'{out}: encounter {row["encounter"]} (condition '

@@ -9,14 +9,16 @@ from typing import TYPE_CHECKING
 
 from ..errors import ConfigError
 from .base import AircraftSetup, NoParameters, Strategy
+from .joint import JointStrategy
 from .mvp import MVPStrategy
 from .paper import PaperStrategy
 
 if TYPE_CHECKING:
     from ..algorithm_config import AlgorithmConfig
 
-REGISTRY: dict[str, type[Strategy]] = {cls.name: cls for cls in (PaperStrategy, MVPStrategy)}
-DEFAULT_STRATEGY = 'paper'
+REGISTRY: dict[str, type[Strategy]] = {cls.name: cls for cls in (PaperStrategy, JointStrategy,
+                                                                MVPStrategy)}
+DEFAULT_STRATEGY = 'joint'
 
 
 def strategy_names() -> tuple[str, ...]:

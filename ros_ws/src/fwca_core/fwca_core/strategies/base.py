@@ -43,11 +43,22 @@ class StrategyAgent(Protocol):
     log_decisions: bool  # False: keep no decision log (campaigns; no decision reads it)
 
     @property
+    def counters(self) -> dict[str, int]:
+        """Its coordination counts (COUNTERS names it keeps; {} when it keeps none)."""
+
+    @property
     def trajectories(self) -> Any:
         """Its planned trajectories (M, K, 3) m ENU for viewers, or None."""
 
     def receive(self, message: Any) -> None:
         """Keep an accepted datalink message."""
+
+
+# The coordination counts an agent may keep (StrategyAgent.counters; campaign columns):
+# agreement_checks: assumptions about other members settled after this agent's commitments;
+# disagreements: those where the member committed something else; liars_caught: aircraft found
+# flying outside the cone of the trajectory they declared.
+COUNTERS = ('agreement_checks', 'disagreements', 'liars_caught')
 
 
 @dataclass(frozen=True)

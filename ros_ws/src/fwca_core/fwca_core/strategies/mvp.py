@@ -151,6 +151,7 @@ class MVPAgent:
     """One aircraft's MVP resolver: conflicts, the pairs being resolved, the command flown."""
 
     trajectories = None  # no planned trajectories (viewer markers have none to draw)
+    counters: dict[str, int] = {}  # nothing is coordinated, so nothing is counted
 
     def __init__(self, aircraft: AircraftSetup, algorithm: AlgorithmConfig,
                  parameters: MVPParameters) -> None:

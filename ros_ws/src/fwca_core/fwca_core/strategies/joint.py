@@ -1,0 +1,838 @@
+"""The `joint` strategy: one decision per conflict cluster, committed with priorities.
+
+Beyond the paper (docs/algorithm.md, "The joint strategy", has the reasons):
+
+- **Every option shared.** Each aircraft predicts the whole maneuver pool (its own 6DOF model, as
+  the paper) plus what it flies if nothing changes, and sends them all, with its committed
+  maneuver (`active`), its part of the last joint decision (`tag`) and a versioned intent
+  (`joint/1`: commit version and commit time).
+- **Clusters, not the top three.** Every aircraft in range is a node. Nodes whose present
+  trajectories' cones come within the threshold (plus `cluster_margin_m`) of each other are
+  linked; the cluster is the connected component of the own aircraft, bounded to `max_cluster`
+  by hop count and distance (the rest stay obstacles on their present trajectories).
+- **One decision from the same data.** The variables are the cluster's fresh, uncommitted
+  cooperative aircraft; they start from their own tags (shared data) and a coordinate descent,
+  lowest priority (largest id) first, minimises the total intrusion (threshold minus cone-to-
+  cone PAD, summed over every pair that intrudes) plus a small cost per maneuver. The own
+  trajectories used are those of the same prediction instant as the others' latest messages,
+  so that on a clean link every member computes the same decision.
+- **Delay and loss.** A message older than `delay_bound_s` is stale: its sender may be flying
+  any of its options (worst case), unless it committed less than `min_dwell` ago (it still
+  flies that). An aircraft never heard is assumed able to fly the own pool from its track. A
+  committed aircraft is fixed in everyone's decision; when two commitments conflict, the lower
+  priority one switches (the ACAS X rule), so two aircraft never both reverse.
+- **Everyone in range counts**: maneuvers, switches and recoveries are checked against every
+  node in range, closing or not.
+- **Liars are caught**: a cooperative aircraft whose surveillance track leaves the cone of the
+  trajectory it declared is non-cooperative until its flight and declarations agree again.
+- **Agreement counted**: at each commitment, the maneuver assumed for each fresh cluster member
+  is checked against what that member then commits (`agreement_checks`, `disagreements`).
+"""
+
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+import math
+import struct
+from typing import Any, TYPE_CHECKING
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from ..activation import Commitment
+from ..algorithm_config import AlgorithmConfig, masd
+from ..belief import Belief, OwnTrajectories, TrajectoryMessage
+from ..evaluation import _pad_kernel, _sample, common_grid, pad_matrix
+from ..flight import AutopilotCommand, hold_command_of
+from ..generation import MIN_DIVE_ALTITUDE
+from ..parameters import parameter
+from ..prediction import (
+    CONTINUE,
+    keep_predictions,
+    predict,
+    present_motion,
+    recovery_request,
+    requests_for,
+    uncertainty_radius,
+)
+from .base import AircraftSetup, Strategy
+
+if TYPE_CHECKING:
+    from ..tick import OwnState, Picture
+
+Floats = NDArray[np.float64]
+INTENT_FORMAT = 'joint/1'
+_INTENT = struct.Struct('<Id')  # commit version, commit time s (NaN: not committed)
+OWN_HISTORY = 6  # own predictions kept, to match the instant of the others' latest messages
+SAID_KEPT = 30  # messages of each sender kept for the liar check (3 s at 10 Hz)
+MEMBER, FIXED, OBSTACLE = 'member', 'fixed', 'obstacle'
+
+
+@dataclass(frozen=True)
+class JointParameters:
+    """The joint strategy's own parameters (config/algorithm.yaml `strategies.joint`)."""
+
+    delay_bound_s: float = field(default=0.3, metadata=parameter(
+        'a message older than this is stale: its sender may fly any of its options, s',
+        low=0.0, high=10.0))
+    cluster_margin_m: float = field(default=20.0, metadata=parameter(
+        'present trajectories within the threshold plus this link into one cluster, m',
+        low=0.0))
+    max_cluster: int = field(default=16, metadata=parameter(
+        'most aircraft decided jointly; the rest of a cluster stay obstacles', low=2,
+        high=64))
+    sweeps: int = field(default=6, metadata=parameter(
+        'most coordinate-descent sweeps over the cluster per decision', low=1, high=100))
+    maneuver_cost_m: float = field(default=0.5, metadata=parameter(
+        'intrusion a maneuver must remove to be flown, m (fewer aircraft maneuver)', low=0.0))
+    commit_lead_s: float = field(default=3.0, metadata=parameter(
+        'a maneuver is committed when the intrusion it removes begins within this, s',
+        low=0.0, high=60.0))
+    separation_margin_m: float = field(default=10.0, metadata=parameter(
+        'kept beyond the threshold (MASD plus the lag allowance) in every decision, m',
+        low=0.0))
+    recovery_margin_m: float = field(default=5.0, metadata=parameter(
+        'the way back must keep the threshold plus this to everyone in range, m', low=0.0))
+    recovery_lookahead_s: float = field(default=3.0, metadata=parameter(
+        'the way back, extended straight on past the horizon this long, must stay clear, s',
+        low=0.0, high=60.0))
+    liar_check_age_s: float = field(default=1.5, metadata=parameter(
+        'a track is checked against the trajectory its sender declared this long ago, s',
+        low=0.1, high=2.9))
+    liar_tolerance_m: float = field(default=15.0, metadata=parameter(
+        'a track further than this outside its declared cone counts against the sender, m',
+        low=0.0))
+    liar_checks: int = field(default=3, metadata=parameter(
+        'consecutive checks outside the cone that make a sender a liar', low=1))
+    honest_checks: int = field(default=10, metadata=parameter(
+        'consecutive checks inside the cone that clear a liar', low=1))
+
+
+@dataclass
+class Node:
+    """One aircraft in a decision.
+
+    kind: MEMBER (a variable), FIXED (one known trajectory) or OBSTACLE (a set of trajectories,
+    any of which it may fly: the worst counts); options (M, K, 3) m ENU predicted at t0 s;
+    names: the option names (option 0 is what it flies if nothing changes); start: the option
+    index the descent starts from (its tag).
+    """
+
+    id: str  # noqa: A003 - the aircraft id
+    kind: str
+    options: np.ndarray
+    names: list
+    t0: float
+    span: float
+    start: int = 0
+
+
+@numba.njit(cache=True)
+def _pair_pads(options, counts, t0s, pairs, first_only, ud_a, ud_b, step, points):
+    """Return (P, M, M) PAD tables, m, of many node pairs in one compiled call (inf-padded).
+
+    options (n, M, K, 3): each node's options, padded to M; counts (n,); t0s (n,) s; pairs
+    (P, 2) node indices; first_only: option 0 of each only. The common grid is
+    evaluation.common_grid's, the PAD evaluation._pad_kernel's (eq. 5 with the cones of 11).
+    """
+    count_pairs, widest = pairs.shape[0], options.shape[1]
+    out = np.full((count_pairs, widest, widest), np.inf)
+    for p in range(count_pairs):
+        i, j = pairs[p, 0], pairs[p, 1]
+        start = max(t0s[i], t0s[j]) + step
+        end = min(t0s[i], t0s[j]) + step * points
+        count = int(math.floor((end - start) / step + 1e-9)) + 1
+        if count <= 0:
+            continue
+        times = start + step * np.arange(count)
+        ci = 1 if first_only else counts[i]
+        cj = 1 if first_only else counts[j]
+        out[p, :ci, :cj] = _pad_kernel(options[i, :ci], t0s[i], options[j, :cj], t0s[j],
+                                       times, ud_a, ud_b, step)
+    return out
+
+
+@numba.njit(cache=True)
+def _first_intrusions(options, t0s, pairs, thresholds, ud_a, ud_b, step, points):
+    """Return (P,) s: when each pair's present trajectories first intrude (inf: never).
+
+    Option 0 of each, closer than the pair's threshold once the cones of eq. 11 are
+    subtracted, on the common grid of evaluation.common_grid.
+    """
+    out = np.full(pairs.shape[0], np.inf)
+    at_i = np.empty(3)
+    at_j = np.empty(3)
+    for p in range(pairs.shape[0]):
+        i, j = pairs[p, 0], pairs[p, 1]
+        start = max(t0s[i], t0s[j]) + step
+        end = min(t0s[i], t0s[j]) + step * points
+        count = int(math.floor((end - start) / step + 1e-9)) + 1
+        for k in range(max(count, 0)):
+            t = start + step * k
+            _sample(options[i], 0, t, t0s[i], step, at_i)
+            _sample(options[j], 0, t, t0s[j], step, at_j)
+            gap = math.sqrt((at_i[0] - at_j[0]) ** 2 + (at_i[1] - at_j[1]) ** 2 +
+                            (at_i[2] - at_j[2]) ** 2)
+            if gap - uncertainty_radius(t - t0s[i], ud_a, ud_b) - \
+                    uncertainty_radius(t - t0s[j], ud_a, ud_b) < thresholds[p]:
+                out[p] = t
+                break
+    return out
+
+
+def encode_intent(version: int, commit_time: float | None) -> bytes:
+    """Return the joint/1 intent bytes: commit version, commit time (NaN when not committed)."""
+    return _INTENT.pack(version, math.nan if commit_time is None else commit_time)
+
+
+def decode_intent(message: TrajectoryMessage) -> tuple[int, float | None] | None:
+    """Return (commit version, commit time or None) of a joint/1 message, or None."""
+    if message.intent_format != INTENT_FORMAT or len(message.intent) != _INTENT.size:
+        return None
+    version, commit_time = _INTENT.unpack(message.intent)
+    return version, None if math.isnan(commit_time) else commit_time
+
+
+def rotated_offsets(own_options: Floats, own_current: Floats, own_velocity: Floats,
+                    other_velocity: Floats) -> Floats:
+    """Return (M, K, 3): the own options' offsets from the own present path, turned to another.
+
+    The offsets are written in the own velocity frame (forward, right, up) and rebuilt in the
+    other's: what another aircraft of the same kind could do from its own track.
+    """
+    def frame(velocity):
+        forward = velocity / max(float(np.linalg.norm(velocity)), 1e-9)
+        right = np.array([forward[1], -forward[0], 0.0])
+        right /= max(float(np.linalg.norm(right)), 1e-9)
+        return np.stack([forward, right, np.cross(right, forward)])
+
+    offsets = own_options - own_current[None]
+    local = offsets @ frame(own_velocity).T
+    return local @ frame(other_velocity)
+
+
+def first_intrusion(positions_a: Floats, t0_a: float, positions_b: Floats, t0_b: float,
+                    threshold: float, algorithm: AlgorithmConfig) -> float:
+    """Return the first instant, s, at which two trajectories' PAD is below a threshold (inf).
+
+    Each (K, 3) predicted at t0 s, on the common grid of evaluation.common_grid (the decision
+    does many pairs at once through _first_intrusions).
+    """
+    options = np.zeros((2, 1, len(positions_a), 3))
+    options[0, 0], options[1, 0] = positions_a, positions_b
+    return float(_first_intrusions(options, np.array([t0_a, t0_b]),
+                                   np.array([[0, 1]], dtype=np.int64), np.array([threshold]),
+                                   algorithm.ud_a, algorithm.ud_b,
+                                   algorithm.prediction_step_s,
+                                   algorithm.prediction_points)[0])
+
+
+def extended_range(positions_a: Floats, t0_a: float, positions_b: Floats, t0_b: float,
+                   extend: float, algorithm: AlgorithmConfig) -> float:
+    """Return the closest approach, m, of two trajectories flown straight on past their end.
+
+    Each (K, 3); from their last common instant, at their last velocities, for `extend` s,
+    less the cones there (eq. 11, not grown further): the way back must not turn into a
+    conflict just past the horizon (the sliding horizon would otherwise flip-flop).
+    """
+    step = algorithm.prediction_step_s
+    times = common_grid([t0_a, t0_b], step, algorithm.prediction_points)
+    if len(times) < 2:
+        return math.inf
+    ends = []
+    for positions, t0 in ((positions_a, t0_a), (positions_b, t0_b)):
+        last, before = np.empty(3), np.empty(3)
+        _sample(positions[None], 0, times[-1], t0, step, last)
+        _sample(positions[None], 0, times[-2], t0, step, before)
+        ends.append((last, (last - before) / (times[-1] - times[-2])))
+    offset = ends[1][0] - ends[0][0]
+    closing = ends[1][1] - ends[0][1]
+    speed_sq = float(closing @ closing)
+    t = 0.0 if speed_sq < 1e-12 else min(max(-float(offset @ closing) / speed_sq, 0.0), extend)
+    radii = uncertainty_radius(times[-1] - t0_a, algorithm.ud_a, algorithm.ud_b) + \
+        uncertainty_radius(times[-1] - t0_b, algorithm.ud_a, algorithm.ud_b)
+    return float(np.linalg.norm(offset + closing * t) - radii)
+
+
+@dataclass
+class Decision:
+    """The outcome of one joint decision.
+
+    solution: {member id: option name}; own: the own option index; intrusion: (M,) m, the
+    own options' summed intrusion against every other node at the solution; nodes: by id.
+    """
+
+    time: float
+    cluster: list
+    solution: dict
+    own: int
+    intrusion: np.ndarray
+    nodes: dict
+    trigger: float = math.inf  # s: when the cluster's first intrusion begins
+
+
+class JointAgent:
+    """One aircraft's joint-decision agent (see the module docstring)."""
+
+    def __init__(self, aircraft: AircraftSetup, algorithm: AlgorithmConfig,
+                 parameters: JointParameters, mailbox: Any = None) -> None:
+        self.id = aircraft.id
+        self.params = aircraft.params
+        self.span = aircraft.wing_span
+        self.dsd = aircraft.dsd
+        self.cruise_speed = aircraft.cruise_speed
+        self.algorithm = algorithm
+        self.parameters = parameters
+        self.styles = {style.id: style for style in algorithm.maneuvers}
+        self.belief = Belief(aircraft.id, algorithm.message_max_age_s, mailbox)
+        self.history: deque = deque(maxlen=OWN_HISTORY)  # (OwnTrajectories, tag) as sent
+        self.commitment = Commitment()
+        self.commit_version = 0
+        self.commit_time: float | None = None
+        self.tag = CONTINUE
+        self.decision: Decision | None = None
+        self.sequence = 0
+        self.commanded_now = False  # a command went out at this tick (prediction_requests)
+        self.in_range: list[int] = []
+        self.pool: list[str] = []
+        self.events: list[dict[str, Any]] = []
+        self.decisions: list[dict[str, Any]] = []
+        self.log_decisions = True
+        self.pending: list[tuple[str, str, float]] = []  # (member, assumed, commit time)
+        self.agreement_checks = 0
+        self.disagreements = 0
+        self.suspicion: dict[str, int] = {}  # id -> consecutive checks outside its cone
+        self.trust: dict[str, int] = {}  # liar id -> consecutive checks inside its cone
+        self.liars: set[str] = set()
+        self.said: dict[str, deque] = {}  # id -> its last SAID_KEPT messages
+        self.liars_caught = 0
+
+    # ---- what transports and viewers read --------------------------------------------------
+    @property
+    def trajectories(self) -> Floats | None:
+        """(M, K, 3) m ENU: the options of the last prediction, or None."""
+        return self.belief.own.positions
+
+    @property
+    def active(self) -> str:
+        """The maneuver being flown, or ''."""
+        return self.commitment.active
+
+    @property
+    def counters(self) -> dict[str, int]:
+        """Agreement checks, disagreements and liars caught (base.COUNTERS)."""
+        return {'agreement_checks': self.agreement_checks,
+                'disagreements': self.disagreements, 'liars_caught': self.liars_caught}
+
+    def receive(self, message: TrajectoryMessage) -> None:
+        """Keep the latest accepted datalink message of each sender."""
+        self.belief.messages[message.sender] = message
+
+    def threshold(self, other_span: float) -> float:
+        """Return what PAD is compared with: MASD, the lag allowance and the margin, m."""
+        return masd(self.dsd, self.span, other_span) + self.algorithm.lag_allowance_m + \
+            self.parameters.separation_margin_m
+
+    # ---- threat management: tracks, and the check of declarations --------------------------
+    def observe(self, now: float, picture: 'Picture', in_range: list[int]) -> None:
+        """Take the surveillance picture; check each heard aircraft's flight against its word."""
+        self.belief.tracks.update(now, picture.ids, picture.positions, picture.velocities,
+                                  picture.cooperative, picture.wing_spans)
+        self.in_range = [k for k in in_range if picture.ids[k] != self.id]
+        age = self.parameters.liar_check_age_s
+        for k in self.in_range:
+            other = picture.ids[k]
+            if not picture.cooperative[k]:
+                continue
+            said = self.said.setdefault(other, deque(maxlen=SAID_KEPT))
+            latest = self.belief.messages.get(other)
+            if latest is not None and (not said or said[-1].sequence != latest.sequence):
+                said.append(latest)
+            # The declaration of about `age` ago, unless a later one announced a new
+            # commitment (then the flight was meant to leave it).
+            reference = None
+            for index in range(len(said) - 1, -1, -1):
+                if said[index].stamp <= now - age + 1e-9:
+                    reference = index
+                    break
+            if reference is None or said[reference].current is None:
+                continue
+            message = said[reference]
+            if any(later.active != message.active or later.intent != message.intent
+                   for later in list(said)[reference + 1:]):
+                continue
+            declared = np.empty(3)
+            _sample(message.current[None], 0, now, message.stamp,
+                    self.algorithm.prediction_step_s, declared)
+            outside = float(np.linalg.norm(picture.positions[k] - declared)) - \
+                uncertainty_radius(now - message.stamp, self.algorithm.ud_a,
+                                   self.algorithm.ud_b)
+            self._judge(now, other, outside > self.parameters.liar_tolerance_m, outside)
+
+    def _judge(self, now, other, outside, distance):
+        p = self.parameters
+        if outside:
+            self.suspicion[other] = self.suspicion.get(other, 0) + 1
+            self.trust[other] = 0
+            if other not in self.liars and self.suspicion[other] >= p.liar_checks:
+                self.liars.add(other)
+                self.liars_caught += 1
+                self._log({'t': round(now, 3), 'id': self.id, 'module': 'liar',
+                           'aircraft': other, 'kind': 'caught',
+                           'outside_m': round(distance, 3)})
+        else:
+            self.suspicion[other] = 0
+            if other in self.liars:
+                self.trust[other] = self.trust.get(other, 0) + 1
+                if self.trust[other] >= p.honest_checks:
+                    self.liars.discard(other)
+                    self._log({'t': round(now, 3), 'id': self.id, 'module': 'liar',
+                               'aircraft': other, 'kind': 'cleared'})
+
+    def _log(self, entry):
+        if self.log_decisions:
+            self.decisions.append(entry)
+
+    # ---- generation and prediction ---------------------------------------------------------
+    def generate(self, altitude: float) -> list[str]:
+        """Choose the options to predict: the whole pool (no dive near the ground)."""
+        self.pool = [s.id for s in self.algorithm.maneuvers
+                     if not (s.load_factor is not None and s.load_factor < 0.0
+                             and altitude < MIN_DIVE_ALTITUDE)] \
+            if self.in_range or self.active else []
+        return self.pool
+
+    def prediction_requests(self, own: 'OwnState') -> list:
+        """Return what to predict now (prediction.requests_for over the pool).
+
+        After a command given at this very tick (the own state still shows the one before),
+        every option is predicted from its own command, and what follows them is the way
+        back to the plan: the recovery while active, else (just recovered) the plan itself.
+        """
+        if not self.commanded_now:
+            return requests_for(self.pool, self.active, self.styles, own.state, self.params,
+                                own.command, own.plan, self.cruise_speed)
+        return requests_for(self.pool, '', self.styles, own.state, self.params, own.command,
+                            own.plan, self.cruise_speed)[:len(self.pool)] + \
+            [recovery_request(own.state, self.params, own.plan)]
+
+    def set_predictions(self, now: float, positions: Floats, own: 'OwnState'
+                        ) -> TrajectoryMessage:
+        """Keep the predicted options; return the message that shares them."""
+        trajectories = OwnTrajectories()
+        keep_predictions(trajectories, now, self.pool, self.active, positions)
+        self.belief.own = trajectories
+        self.history.append((trajectories, self.tag))
+        self.sequence += 1
+        self.commanded_now = False
+        assert trajectories.current is not None and trajectories.positions is not None
+        return TrajectoryMessage(
+            self.id, self.sequence, now, trajectories.maneuvers, trajectories.positions,
+            self.tag, self.active, self.span, np.asarray(own.position, dtype=float),
+            np.asarray(own.velocity, dtype=float), trajectories.current[0],
+            None if trajectories.recovery is None else trajectories.recovery[0],
+            INTENT_FORMAT, encode_intent(self.commit_version, self.commit_time))
+
+    # ---- the joint decision ----------------------------------------------------------------
+    def _snapshot(self, stamps):
+        """Return the own (OwnTrajectories, tag) of the prediction the others' latest match."""
+        target = min(stamps) if stamps else math.inf
+        chosen = self.history[-1]
+        for entry in reversed(self.history):
+            if entry[0].time <= target + 1e-9:
+                chosen = entry
+                break
+        return chosen
+
+    def _nodes(self, now):
+        """Return the Nodes of everyone in range (own first), and the own node's velocity."""
+        p = self.parameters
+        horizon, points = self.algorithm.prediction_horizon_s, self.algorithm.prediction_points
+        tracks = self.belief.tracks
+        stamps = []
+        heard = {}
+        for k in self.in_range:
+            other_id = self._id_of(k)
+            track = tracks[other_id]
+            message = self.belief.fresh(other_id, now) \
+                if track.cooperative and other_id not in self.liars else None
+            heard[other_id] = message
+            if message is not None and now - message.stamp <= p.delay_bound_s:
+                stamps.append(message.stamp)
+        own, tag = self._snapshot(stamps)
+        own_names = [CONTINUE, *own.maneuvers]
+        own_options = np.concatenate([own.current, own.positions])
+        if self.active:
+            # Committed: fixed to what it flies (its options still say where it could go).
+            nodes = [Node(self.id, FIXED, own.current, [self.active], own.time, self.span)]
+        else:
+            start = own_names.index(tag) if tag in own_names else 0
+            nodes = [Node(self.id, MEMBER, own_options, own_names, own.time, self.span,
+                          start)]
+        own_velocity = (own.current[0, 1] - own.current[0, 0]) / \
+            self.algorithm.prediction_step_s
+        for k in self.in_range:
+            other_id = self._id_of(k)
+            track = tracks[other_id]
+            message = heard[other_id]
+            if message is not None and message.current is not None:
+                fresh = now - message.stamp <= p.delay_bound_s
+                intent = decode_intent(message)
+                commit_time = intent[1] if intent else None
+                if message.active and (fresh or (
+                        commit_time is not None and
+                        now - commit_time < self.algorithm.min_dwell_s)):
+                    nodes.append(Node(other_id, FIXED, message.current[None],
+                                      [message.active], message.stamp, message.wing_span))
+                    continue
+                names = [CONTINUE, *message.maneuvers]
+                options = np.concatenate([message.current[None], message.positions])
+                if fresh:
+                    start = names.index(message.tag) if message.tag in names else 0
+                    nodes.append(Node(other_id, MEMBER, options, names, message.stamp,
+                                      message.wing_span, start))
+                else:
+                    nodes.append(Node(other_id, OBSTACLE, options, names, message.stamp,
+                                      message.wing_span))
+                continue
+            straight = present_motion(track.position + (own.time - track.time) *
+                                      track.velocity, track.velocity, horizon, points)
+            if track.cooperative and other_id not in self.liars:
+                # Never heard (or silent too long): it may fly any maneuver of the pool.
+                offsets = rotated_offsets(own_options, own.current[0], own_velocity,
+                                          track.velocity)
+                options = straight + offsets
+                nodes.append(Node(other_id, OBSTACLE, options, ['assumed'] * len(options),
+                                  own.time, track.wing_span))
+            else:
+                nodes.append(Node(other_id, OBSTACLE, straight, [CONTINUE], own.time,
+                                  track.wing_span))
+        return nodes
+
+    def _id_of(self, k):
+        return self._ids[k]
+
+    def decide(self, now: float, ids: Sequence[str]) -> Decision | None:
+        """Make the joint decision of the own cluster (see the module docstring)."""
+        if self.belief.own.positions is None:
+            return None
+        self._ids = ids
+        p = self.parameters
+        algorithm = self.algorithm
+        nodes = self._nodes(now)
+        n = len(nodes)
+        step, points = algorithm.prediction_step_s, algorithm.prediction_points
+        spans = np.array([node.span for node in nodes])
+        thresholds = masd(self.dsd, spans[:, None], spans[None, :]) + \
+            algorithm.lag_allowance_m + p.separation_margin_m
+        counts = np.array([len(node.options) for node in nodes], dtype=np.int64)
+        stacked = np.zeros((n, int(counts.max()), points, 3))
+        for k, node in enumerate(nodes):
+            stacked[k, :counts[k]] = node.options
+        t0s = np.array([node.t0 for node in nodes])
+        positions = stacked[:, 0, 0]
+        speeds = np.linalg.norm(stacked[:, 0, 1] - stacked[:, 0, 0], axis=1) / step
+        reach = (speeds[:, None] + speeds[None, :]) * algorithm.prediction_horizon_s + \
+            thresholds + p.cluster_margin_m
+        near = np.linalg.norm(positions[:, None] - positions[None, :], axis=2) < reach
+        np.fill_diagonal(near, False)
+        # Present trajectories (option 0) against each other: the cluster's links.
+        present = np.full((n, n), np.inf)
+        pairs = np.argwhere(np.triu(near))
+        if len(pairs):
+            pads = _pair_pads(stacked, counts, t0s, pairs, True, algorithm.ud_a,
+                              algorithm.ud_b, step, points)[:, 0, 0]
+            present[pairs[:, 0], pairs[:, 1]] = pads - thresholds[pairs[:, 0], pairs[:, 1]]
+            present[pairs[:, 1], pairs[:, 0]] = present[pairs[:, 0], pairs[:, 1]]
+        linked = present < p.cluster_margin_m
+        cluster = self._cluster(linked, present, nodes)
+        variables = [i for i in cluster if nodes[i].kind == MEMBER]
+        assignment = {i: (nodes[i].start if nodes[i].kind == MEMBER else 0) for i in range(n)}
+        tables = self._tables(variables, near, stacked, counts, t0s, thresholds)
+
+        def table(i, j):
+            return tables[(i, j)]
+        # Variables by priority, lowest first (largest id): the lower priority yields first.
+        order = sorted(variables, key=lambda i: nodes[i].id, reverse=True)
+        in_cluster = set(cluster)
+
+        def local(i):
+            """(M,) summed intrusion of node i's options against every node near it."""
+            total = np.zeros(len(nodes[i].options))
+            for j in range(n):
+                if j == i or not near[i, j]:
+                    continue
+                t = table(i, j)
+                if nodes[j].kind == MEMBER and j in in_cluster:
+                    column = t[:, assignment[j]]
+                elif nodes[j].kind == MEMBER:
+                    column = t[:, 0]
+                else:
+                    column = t.min(axis=1)
+                total += np.maximum(0.0, -column)
+            return total
+
+        costs = {i: self._costs(nodes[i]) for i in variables}
+        for _ in range(p.sweeps):
+            changed = False
+            for i in order:
+                score = local(i) + costs[i]
+                best = int(np.argmin(score))
+                if score[best] < score[assignment[i]] - 1e-9:
+                    assignment[i] = best
+                    changed = True
+            if not changed:
+                break
+        solution = {nodes[i].id: nodes[i].names[assignment[i]] for i in variables}
+        own_node = nodes[0]
+        if own_node.kind == MEMBER:
+            own_intrusion = local(0)
+        else:
+            own_intrusion = np.zeros(1)
+        # The cluster commits together: when the first intrusion of its present trajectories
+        # begins within the lead, every member flies its part (all compute the same instant).
+        intruding = np.array([(i, j) for i in cluster for j in cluster
+                              if i < j and present[i, j] < 0.0], dtype=np.int64).reshape(-1, 2)
+        trigger = math.inf
+        if len(intruding):
+            trigger = float(_first_intrusions(
+                stacked, t0s, intruding, thresholds[intruding[:, 0], intruding[:, 1]],
+                algorithm.ud_a, algorithm.ud_b, step, points).min())
+        decision = Decision(now, [nodes[i].id for i in cluster], solution, assignment[0],
+                            own_intrusion, {node.id: node for node in nodes}, trigger)
+        decision.assignment = assignment  # type: ignore[attr-defined]
+        decision.near = near  # type: ignore[attr-defined]
+        decision.table = table  # type: ignore[attr-defined]
+        decision.node_list = nodes  # type: ignore[attr-defined]
+        decision.in_cluster = in_cluster  # type: ignore[attr-defined]
+        self.decision = decision
+        if own_node.kind == MEMBER:
+            self.tag = own_node.names[assignment[0]]
+        return decision
+
+    def _tables(self, variables, near, stacked, counts, t0s, thresholds):
+        """Return {(i, j): (Mi, Mj) PAD - threshold, m} of every variable and node near it."""
+        wanted = sorted({(min(i, j), max(i, j)) for i in variables
+                         for j in np.flatnonzero(near[i]).tolist()})
+        tables: dict[tuple[int, int], Floats] = {}
+        if not wanted:
+            return tables
+        pairs = np.array(wanted, dtype=np.int64)
+        algorithm = self.algorithm
+        pads = _pair_pads(stacked, counts, t0s, pairs, False, algorithm.ud_a, algorithm.ud_b,
+                          algorithm.prediction_step_s, algorithm.prediction_points)
+        for k, (i, j) in enumerate(wanted):
+            tables[(i, j)] = pads[k, :counts[i], :counts[j]] - thresholds[i, j]
+            tables[(j, i)] = tables[(i, j)].T
+        return tables
+
+    def _costs(self, node):
+        """Return (M,) m: the cost of each option (0 for going on as now)."""
+        cost = np.full(len(node.options), self.parameters.maneuver_cost_m)
+        cost[0] = 0.0
+        return cost
+
+    def _cluster(self, linked, present, nodes):
+        """Return the node indices of the own cluster, own first, bounded to max_cluster."""
+        hops = {0: 0}
+        frontier = [0]
+        while frontier:
+            nxt = []
+            for i in frontier:
+                for j in np.flatnonzero(linked[i]).tolist():
+                    if j not in hops:
+                        hops[j] = hops[i] + 1
+                        nxt.append(j)
+            frontier = nxt
+        ranked = sorted(hops, key=lambda j: (hops[j], present[0, j] if j else -math.inf,
+                                             nodes[j].id))
+        return ranked[:self.parameters.max_cluster]
+
+    # ---- activation: commit, switch, recover -----------------------------------------------
+    def _against_all(self, decision, own_options, t0, members='both', extend=0.0):
+        """Return {other: worst PAD - threshold, m} of own trajectories (M, K, 3) vs all.
+
+        A cluster member is taken at its assigned option, and with members='both' at its
+        present trajectory too (it may not have moved yet). extend s > 0: the closest approach
+        of both trajectories flown straight on past their common end for that long counts too.
+        """
+        algorithm = self.algorithm
+        step, points = algorithm.prediction_step_s, algorithm.prediction_points
+        margins = {}
+        for j, node in enumerate(decision.node_list):
+            if j == 0 or not decision.near[0, j]:
+                continue
+            if node.kind == MEMBER and j in decision.in_cluster:
+                picks = sorted({0, decision.assignment[j]}) if members == 'both' \
+                    else [decision.assignment[j]]
+                options = node.options[picks]
+            elif node.kind == MEMBER:
+                options = node.options[:1]
+            else:
+                options = node.options
+            times = common_grid([t0, node.t0], step, points)
+            pads = pad_matrix(own_options, t0, options, node.t0, times, algorithm.ud_a,
+                              algorithm.ud_b, step)
+            margin = float(pads.min()) - self.threshold(node.span)
+            if extend:
+                margin = min(margin, min(
+                    extended_range(own_options[0], t0, row, node.t0, extend, algorithm)
+                    for row in options) - self.threshold(node.span))
+            margins[node.id] = margin
+        return margins
+
+    def act(self, now: float, ids: Sequence[str], own: 'OwnState') -> AutopilotCommand | None:
+        """Decide, then commit, switch or recover; return the AutopilotCommand, or None."""
+        command = self._act(now, ids, own)
+        self.commanded_now = command is not None
+        return command
+
+    def _act(self, now, ids, own):
+        decision = self.decide(now, ids)
+        if decision is None:
+            return None
+        self._check_agreement(now)
+        if not self.active:
+            if decision.own == 0 or not self._due(decision, now):
+                return None
+            return self._commit(now, decision, decision.nodes[self.id].names[decision.own],
+                                'activation')
+        belief_own = self.belief.own
+        assert belief_own.current is not None
+        if belief_own.recovery is not None:
+            margins = self._against_all(decision, belief_own.recovery, belief_own.time,
+                                        extend=self.parameters.recovery_lookahead_s)
+            if all(m >= self.parameters.recovery_margin_m for m in margins.values()):
+                return self._recover(now, own, margins)
+        margins = self._against_all(decision, belief_own.current, belief_own.time, 'assigned')
+        if not margins or min(margins.values()) >= 0.0:
+            return None
+        dwelt = now - self.commitment.since >= self.algorithm.min_dwell_s - 1e-9
+        # A conflict with a committed aircraft of higher priority (smaller id), or with one
+        # that does not coordinate, is this aircraft's to solve at once; a lower one switches.
+        outranked = any(m < 0.0 and (decision.nodes[o].kind == OBSTACLE or (
+            decision.nodes[o].kind == FIXED and o < self.id)) for o, m in margins.items())
+        if not (dwelt or outranked):
+            return None
+        names = [CONTINUE, *belief_own.maneuvers]
+        options = np.concatenate([belief_own.current, belief_own.positions])
+        scores = [min(self._against_all(decision, options[k:k + 1], belief_own.time,
+                                        'assigned').values()) for k in range(len(options))]
+        best = int(np.argmax(scores))
+        if best == 0 or scores[best] < scores[0] + self.algorithm.switch_gain_m:
+            return None
+        return self._commit(now, decision, names[best], 'switch')
+
+    def _due(self, decision, now):
+        """Return whether the cluster's first intrusion begins within the commit lead."""
+        return decision.trigger - now <= self.parameters.commit_lead_s + 1e-9
+
+    def _commit(self, now, decision, maneuver, kind):
+        if maneuver == CONTINUE:
+            return None
+        self.commitment = Commitment(maneuver, now)
+        self.commit_version += 1
+        self.commit_time = now
+        self.tag = maneuver
+        for member, assumed in decision.solution.items():
+            if member != self.id:
+                self.pending.append((member, assumed, now))
+        self.events.append({'t': round(now, 3), 'id': self.id, 'kind': kind,
+                            'maneuver': maneuver, 'ranges': {}})
+        self._log({'t': round(now, 3), 'id': self.id, 'module': 'joint', 'action': kind,
+                   'maneuver': maneuver, 'cluster': decision.cluster,
+                   'solution': decision.solution,
+                   'own_intrusion_m': [round(float(v), 3) for v in decision.intrusion],
+                   'liars': sorted(self.liars)})
+        style = self.styles[maneuver]
+        return AutopilotCommand(mode='maneuver', bank_increment=style.bank_increment_rad,
+                                load_factor=style.load_factor, maneuver=maneuver)
+
+    def _recover(self, now, own, margins):
+        self.events.append({'t': round(now, 3), 'id': self.id, 'kind': 'recovery',
+                            'maneuver': self.active,
+                            'ranges': {k: round(v, 3) for k, v in margins.items()}})
+        self.commitment = Commitment()
+        self.commit_time = None
+        self.tag = CONTINUE
+        return hold_command_of(own.plan)
+
+    def _check_agreement(self, now):
+        """Settle the assumptions made at commitments against what the members committed."""
+        window = self.algorithm.min_dwell_s
+        still = []
+        for member, assumed, since in self.pending:
+            message = self.belief.messages.get(member)
+            settled = None
+            if message is not None and message.stamp > since + 1e-9:
+                if message.active:
+                    settled = message.active == assumed
+                elif assumed == CONTINUE:
+                    settled = True
+            if settled is None and now - since > window:
+                settled = False
+            if settled is None:
+                still.append((member, assumed, since))
+                continue
+            self.agreement_checks += 1
+            if not settled:
+                self.disagreements += 1
+                self._log({'t': round(now, 3), 'id': self.id, 'module': 'agreement',
+                           'aircraft': member, 'assumed': assumed,
+                           'committed': message.active if message is not None else None,
+                           'since': round(since, 3)})
+        self.pending = still
+
+
+class JointStrategy(Strategy):
+    """Joint cluster decisions with delay-safe, priority-ordered commitments (joint/1)."""
+
+    name = 'joint'
+    intent_format = INTENT_FORMAT
+    Parameters = JointParameters
+
+    def make_agent(self, aircraft: AircraftSetup, mailbox: Any = None) -> JointAgent:
+        """Return the joint agent of one aircraft."""
+        return JointAgent(aircraft, self.algorithm, self.parameters, mailbox)
+
+    def run_modules(self, agents: list, due: Sequence[str], picture: 'Picture',
+                    own_states: Sequence['OwnState']) -> tuple[list, list]:
+        """Run the modules due now for each agent, in schedule order (see Strategy)."""
+        now = picture.time
+        commands: list = []
+        outgoing: list = []
+        if 'threat_management' in due:
+            tree = cKDTree(picture.positions)
+            near = tree.query_ball_point(picture.positions[[o.index for o in own_states]],
+                                         self.algorithm.neighbourhood_radius_m)
+            for agent, neighbours in zip(agents, near):
+                agent.observe(now, picture, sorted(neighbours))
+        if 'generation' in due:
+            for agent, own in zip(agents, own_states):
+                agent.generate(float(own.position[2]))
+        # Activation before prediction: the message sent now carries a commitment made now,
+        # decided on the snapshot every member holds (the last prediction instant).
+        if 'activation' in due:
+            for agent, own in zip(agents, own_states):
+                if agent.pool or agent.active:
+                    command = agent.act(now, picture.ids, own)
+                    if command is not None:
+                        commands.append((agent.id, command))
+        if 'prediction' in due:
+            requests: list = []
+            counts: list = []
+            for agent, own in zip(agents, own_states):
+                mine = agent.prediction_requests(own) if agent.pool else []
+                requests += mine
+                counts.append(len(mine))
+            positions = predict(requests, self.algorithm.prediction_horizon_s,
+                                self.algorithm.prediction_points)
+            start = 0
+            for agent, own, count in zip(agents, own_states, counts):
+                if count:
+                    outgoing.append((agent, agent.set_predictions(
+                        now, positions[start:start + count], own)))
+                start += count
+        return commands, outgoing

@@ -1,0 +1,249 @@
+"""The `joint` strategy: its formulas, the dense and lossy cases, liars and agreement."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from fwca_core.algorithm_config import load_algorithm_config
+from fwca_core.belief import TrajectoryMessage
+from fwca_core.engine import Engine
+from fwca_core.flight import AutopilotCommand
+from fwca_core.paths import config_dir, scenarios_dir
+from fwca_core.prediction import present_motion
+from fwca_core.scenario import load_scenario
+from fwca_core.strategies import REGISTRY, strategy_names
+from fwca_core.strategies.joint import (
+    decode_intent,
+    encode_intent,
+    extended_range,
+    first_intrusion,
+    INTENT_FORMAT,
+    JointAgent,
+    JointStrategy,
+    rotated_offsets,
+)
+from fwca_core.summary import pairwise_minima
+
+SIX = ('head_on', 'crossing', 'rear_end', 'four_aircraft', 'formation', 'eight_aircraft')
+MARGIN = 5.0  # m: the paper's six scenarios are kept by at least this much (issue acceptance)
+
+
+@pytest.fixture(scope='module')
+def algorithm():
+    """Load the project's algorithm config."""
+    return load_algorithm_config(config_dir() / 'algorithm.yaml')
+
+
+def closest(result):
+    """Return the smallest distance between any two aircraft of a run, m."""
+    return min(p['min_distance'] for p in pairwise_minima(result.ids, result.times,
+                                                          result.positions))
+
+
+def fly(scenario, strategy='joint', **link):
+    """Fly a Scenario in-process; return (engine, result)."""
+    engine = Engine(scenario, config_dir(), strategy=strategy, **link)
+    return engine, engine.run()
+
+
+def test_joint_is_registered_and_sends_its_versioned_intent():
+    """The strategy is in the registry; its intent packs the commit version and time."""
+    assert 'joint' in strategy_names() and REGISTRY['joint'] is JointStrategy
+    message = TrajectoryMessage('A', 1, 0.0, (), np.zeros((0, 50, 3)), '', '', 10.4,
+                                np.zeros(3), np.zeros(3), intent_format=INTENT_FORMAT,
+                                intent=encode_intent(3, 2.5))
+    assert decode_intent(message) == (3, 2.5)
+    message.intent = encode_intent(4, None)
+    assert decode_intent(message) == (4, None)
+    message.intent_format = 'other/1'
+    assert decode_intent(message) is None
+
+
+def test_rotated_offsets_turn_with_the_other_aircraft():
+    """An offset ahead and right of an eastbound aircraft is north and east of a northbound one.
+
+    10 m ahead and 5 m right; 3 m up stays up.
+    """
+    own_current = np.zeros((1, 3))
+    own_options = np.array([[[10.0, -5.0, 3.0]]])  # east 10, south 5 (right of east), up 3
+    offsets = rotated_offsets(own_options, own_current, np.array([70.0, 0.0, 0.0]),
+                              np.array([0.0, 50.0, 0.0]))
+    assert offsets[0, 0] == pytest.approx([5.0, 10.0, 3.0])
+
+
+def test_first_intrusion_and_extended_range_in_closed_form(algorithm):
+    """Head-on straight lines: first intrusion and the range flown on, in closed form.
+
+    The PAD first drops below a threshold when the gap, less the two cones of eq. 11, does;
+    flown on past the horizon, they meet at their CPA.
+    """
+    horizon, points = algorithm.prediction_horizon_s, algorithm.prediction_points
+    a = present_motion([0.0, 0.0, 0.0], [0.0, 70.0, 0.0], horizon, points)[0]
+    b = present_motion([30.0, 1400.0, 0.0], [0.0, -70.0, 0.0], horizon, points)[0]
+    threshold = 700.0
+    t = first_intrusion(a, 0.0, b, 0.0, threshold, algorithm)
+    gap = np.hypot(30.0, 1400.0 - 140.0 * t)
+    radii = 2 * algorithm.uncertainty_radius(t)
+    assert gap - radii < threshold
+    earlier = t - algorithm.prediction_step_s
+    assert np.hypot(30.0, 1400.0 - 140.0 * earlier) - \
+        2 * algorithm.uncertainty_radius(earlier) >= threshold
+    # At 5 s they are 700 m apart and close at 140 m/s: 5 s more brings them to 30 m.
+    cones = 2 * algorithm.uncertainty_radius(horizon)
+    assert extended_range(a, 0.0, b, 0.0, 5.0, algorithm) == pytest.approx(30.0 - cones)
+    assert extended_range(a, 0.0, b, 0.0, 1.0, algorithm) == pytest.approx(
+        np.hypot(30.0, 700.0 - 140.0) - cones)
+
+
+@pytest.mark.parametrize('name', SIX)
+def test_the_papers_six_scenarios_keep_a_margin(name):
+    """Each of the paper's scenarios keeps its safe distance by at least 5 m, catching no liar."""
+    scenario = load_scenario(scenarios_dir() / f'{name}.yaml', config_dir())
+    engine, result = fly(scenario)
+    assert closest(result) >= scenario.safe_distance + MARGIN
+    assert all(agent.liars_caught == 0 for agent in engine.agent_list)
+
+
+def test_runs_are_deterministic():
+    """Two runs of four_aircraft on a lossy link decide alike, to the last event."""
+    scenario = load_scenario(scenarios_dir() / 'four_aircraft.yaml', config_dir())
+    _, first = fly(scenario, latency=0.25, loss=0.1, seed=3)
+    _, second = fly(scenario, latency=0.25, loss=0.1, seed=3)
+    assert first.events == second.events and first.decisions == second.decisions
+    assert np.array_equal(first.positions, second.positions)
+
+
+def test_agreement_on_a_perfect_link():
+    """Every assumption made at a commitment matches what the member then committed."""
+    for name in ('four_aircraft', 'eight_aircraft'):
+        scenario = load_scenario(scenarios_dir() / f'{name}.yaml', config_dir())
+        engine, _ = fly(scenario, latency=0.0, jitter=0.0, loss=0.0)
+        checks = sum(agent.agreement_checks for agent in engine.agent_list)
+        assert checks > 0
+        assert sum(agent.disagreements for agent in engine.agent_list) == 0
+
+
+def _write(tmp_path, name, safe, aircraft, duration=14.0, dsd=None, events=None):
+    lines = [f'name: {name}', f'duration: {duration}', f'safe_distance: {safe}']
+    if dsd is not None:
+        lines.append(f'dsd: {dsd}')
+    lines.append('aircraft:')
+    for ident, (east, north, up, heading, speed) in aircraft:
+        lines += [f'  - id: {ident}', '    type: paper_uav',
+                  f'    position: [{east:.3f}, {north:.3f}, {up:.3f}]',
+                  f'    heading: {heading:.6f}', f'    speed: {speed}', '    climb_rate: 0']
+        if events and ident in events:
+            lines += ['    events:', f'      - {events[ident]}']
+    path = tmp_path / f'{name}.yaml'
+    path.write_text('\n'.join(lines) + '\n')
+    return load_scenario(path, config_dir())
+
+
+def test_a_ring_of_six_flying_at_its_centre(tmp_path):
+    """Six aircraft on a 700 m circle flying at its centre (the coordination issue's case)."""
+    ring = []
+    for k in range(6):
+        bearing = 2 * math.pi * k / 6
+        east, north = 350 * math.sin(bearing), 350 * math.cos(bearing)
+        ring.append((chr(ord('A') + k), (east, north, 3000.0,
+                                         math.degrees(bearing + math.pi) % 360, 70)))
+    scenario = _write(tmp_path, 'ring6', 42.0, ring, duration=12.0, dsd=1.2)
+    _, result = fly(scenario)
+    assert closest(result) >= scenario.safe_distance
+
+
+def test_two_eight_ship_formations_head_on(tmp_path):
+    """Two line-abreast formations of eight, 80 m apart, meet head-on (safe 42 m)."""
+    aircraft = []
+    for k in range(8):
+        aircraft.append((f'N{k}', (80.0 * k, 0.0, 3000.0, 0.0, 70)))
+        aircraft.append((f'S{k}', (80.0 * k + 20.0, 1500.0, 3000.0, 180.0, 70)))
+    scenario = _write(tmp_path, 'formations', 42.0, aircraft, duration=16.0, dsd=1.2)
+    _, result = fly(scenario)
+    assert closest(result) >= scenario.safe_distance
+
+
+@pytest.mark.parametrize('seed', [1, 2])
+def test_a_late_lossy_link(seed):
+    """eight_aircraft at 0.25 s latency and 10 % loss keeps the safe distance.
+
+    The paper's agents came to 26.4 m and 35.2 m against 42 m.
+    """
+    scenario = load_scenario(scenarios_dir() / 'eight_aircraft.yaml', config_dir())
+    _, result = fly(scenario, latency=0.25, loss=0.1, seed=seed)
+    assert closest(result) >= scenario.safe_distance
+
+
+def test_a_very_late_very_lossy_link():
+    """four_aircraft at 0.5 s and 30 % loss: kept on two seeds of three, never below MASD.
+
+    Seed 1 comes to 44.4 m against 60 m (the paper's agents: 34.7 m); docs/algorithm.md
+    reports it as the joint strategy's known shortfall.
+    """
+    scenario = load_scenario(scenarios_dir() / 'four_aircraft.yaml', config_dir())
+    distances = [closest(fly(scenario, latency=0.5, loss=0.3, seed=seed)[1])
+                 for seed in (1, 2, 3)]
+    assert sum(d >= scenario.safe_distance for d in distances) >= 2
+    assert min(distances) >= 40.0  # MASD of 19.2 m + two 10.4 m spans
+
+
+class _LiarAgent(JointAgent):
+    """Declares flying straight on (and no maneuver) while it flies a hard turn from t = 1 s.
+
+    An insider with a valid key, declaring one maneuver and flying another.
+    """
+
+    def act(self, now, ids, own):
+        if abs(now - 1.0) < 1e-6:
+            style = self.styles['roll_pull_+90']
+            return AutopilotCommand(mode='maneuver', bank_increment=style.bank_increment_rad,
+                                    load_factor=style.load_factor, maneuver=style.id)
+        return None
+
+    def set_predictions(self, now, positions, own):
+        message = super().set_predictions(now, positions, own)
+        straight = present_motion(own.position, own.velocity,
+                                  self.algorithm.prediction_horizon_s,
+                                  self.algorithm.prediction_points)[0]
+        message.current = straight
+        message.positions = np.repeat(straight[None], len(message.positions), axis=0)
+        return message
+
+
+class _LiarStrategy(JointStrategy):
+    name = 'joint_with_a_liar'
+
+    def make_agent(self, aircraft, mailbox=None):
+        cls = _LiarAgent if aircraft.id == 'B' else JointAgent
+        return cls(aircraft, self.algorithm, self.parameters, mailbox)
+
+
+def test_a_liar_is_caught_and_treated_as_non_cooperative(tmp_path, monkeypatch):
+    """B declares flying straight on while it turns hard: A catches it, and keeps apart.
+
+    A finds B's track outside the cone B declared 1.5 s before, logs and counts it.
+    """
+    monkeypatch.setitem(REGISTRY, _LiarStrategy.name, _LiarStrategy)
+    scenario = _write(tmp_path, 'liar', 60.0, [('A', (0.0, 0.0, 3000.0, 0.0, 70)),
+                                               ('B', (700.0, 500.0, 3000.0, 270.0, 70))],
+                      duration=14.0, dsd=19.2)
+    engine, result = fly(scenario, strategy=_LiarStrategy.name)
+    caught = [d for d in result.decisions if d.get('module') == 'liar' and d['kind'] == 'caught']
+    assert caught and {d['aircraft'] for d in caught} == {'B'}
+    assert engine.agents['A'].liars_caught == 1
+    assert closest(result) >= scenario.safe_distance
+    # Honest, the same flight catches nobody.
+    engine, _ = fly(scenario)
+    assert all(agent.liars_caught == 0 for agent in engine.agent_list)
+
+
+def test_joint_through_the_graph_equals_the_engine(tmp_path, graph_env):
+    """`run --strategy joint`: the agent nodes decide as the engine does."""
+    from test_graph import comparable, engine_summary, fwca
+    fwca(['run', 'four_aircraft', '--strategy', 'joint', '--out', str(tmp_path)], graph_env)
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    assert summary['separation_kept'] and summary['activations']
+    assert comparable(summary) == comparable(engine_summary('four_aircraft',
+                                                            strategy='joint'))
