@@ -1,4 +1,8 @@
-"""The in-process engine on scenario oracles: separation at every step, timing, determinism."""
+"""The in-process engine on scenario oracles: separation at every step, timing, determinism.
+
+These are the `paper` strategy's oracles (the reproduction); tests/test_joint.py has the
+default strategy's.
+"""
 
 from dataclasses import dataclass
 import itertools
@@ -47,10 +51,11 @@ ASSUMED_OTHERWISE = {
 
 
 def fly(name_or_path, **options):
-    """Run one scenario in the engine; return (scenario, result)."""
+    """Run one scenario in the engine (the paper's strategy); return (scenario, result)."""
     path = name_or_path if str(name_or_path).endswith('.yaml') else \
         scenarios_dir() / f'{name_or_path}.yaml'
     scenario = load_scenario(path, config_dir())
+    options.setdefault('strategy', 'paper')
     return scenario, Engine(scenario, config_dir(), **options).run()
 
 
@@ -105,7 +110,7 @@ def spy_on_evaluate(calls):
 def paper_flight(request):
     """Each paper scenario flown with avoidance, beside its baseline, its evaluations recorded."""
     scenario = load_scenario(scenarios_dir() / f'{request.param}.yaml', config_dir())
-    engine = Engine(scenario, config_dir())
+    engine = Engine(scenario, config_dir(), strategy='paper')
     calls = []
     undo = spy_on_evaluate(calls)
     try:

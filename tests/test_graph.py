@@ -131,10 +131,12 @@ def test_recording_carries_the_graph_types(graph_runs):
                                                   '/avoidance/decisions']):
         seen.setdefault(topic, msg)
     assert seen['/A/state'].airspeed == pytest.approx(80.0, abs=0.01)
-    assert len(seen['/datalink'].maneuvers) == 3
+    # The default strategy (joint) shares every option of the pool, versioned.
+    assert len(seen['/datalink'].maneuvers) == 9
+    assert seen['/datalink'].intent_format == 'joint/1'
     assert list(seen['/world/tick'].ids) == ['A', 'B']
     decision = json.loads(seen['/avoidance/decisions'].data)
-    assert decision['scores']['combinations']
+    assert decision['module'] == 'joint' and decision['solution']
 
 
 def test_report_reproduces_the_summary_from_the_recording_alone(graph_runs, tmp_path,

@@ -49,8 +49,8 @@ def agent_markers(agent, position, safe_distance, stamp):
     if agent.trajectories is None:
         return None
     markers = MarkerArray()
-    step = agent.step
     algorithm = agent.algorithm
+    step = algorithm.prediction_step_s
     dt = step * np.arange(1, algorithm.prediction_points + 1)
     radii = uncertainty_radius(dt, algorithm.ud_a, algorithm.ud_b)
     for k, maneuver in enumerate(agent.trajectory_maneuvers):

@@ -44,6 +44,8 @@ from scipy.spatial import cKDTree
 from ..activation import Commitment
 from ..algorithm_config import AlgorithmConfig, masd
 from ..belief import Belief, OwnTrajectories, TrajectoryMessage
+from ..cdr import seconds_of, split_stamp
+from ..datalink import TIME_TOLERANCE
 from ..evaluation import _pad_kernel, _sample, common_grid, pad_matrix
 from ..flight import AutopilotCommand, hold_command_of
 from ..generation import MIN_DIVE_ALTITUDE
@@ -316,6 +318,16 @@ class JointAgent:
         return self.belief.own.positions
 
     @property
+    def trajectory_maneuvers(self) -> tuple:
+        """The options of the last prediction, in the order of `trajectories`."""
+        return self.belief.own.maneuvers
+
+    @property
+    def preferred(self) -> str:
+        """The own part of the last joint decision ('' for going on as now)."""
+        return '' if self.tag == CONTINUE else self.tag
+
+    @property
     def active(self) -> str:
         """The maneuver being flown, or ''."""
         return self.commitment.active
@@ -421,6 +433,9 @@ class JointAgent:
     def set_predictions(self, now: float, positions: Floats, own: 'OwnState'
                         ) -> TrajectoryMessage:
         """Keep the predicted options; return the message that shares them."""
+        # The stamp as the ROS header carries it (whole nanoseconds), so that every decision
+        # compares the same floats in the engine and in the graph.
+        now = seconds_of(*split_stamp(now))
         trajectories = OwnTrajectories()
         keep_predictions(trajectories, now, self.pool, self.active, positions)
         self.belief.own = trajectories
@@ -428,9 +443,10 @@ class JointAgent:
         self.sequence += 1
         self.commanded_now = False
         assert trajectories.current is not None and trajectories.positions is not None
+        # The tag is a maneuver id or '' (going on as now), as the message format has it.
         return TrajectoryMessage(
             self.id, self.sequence, now, trajectories.maneuvers, trajectories.positions,
-            self.tag, self.active, self.span, np.asarray(own.position, dtype=float),
+            '' if self.tag == CONTINUE else self.tag, self.active, self.span, np.asarray(own.position, dtype=float),
             np.asarray(own.velocity, dtype=float), trajectories.current[0],
             None if trajectories.recovery is None else trajectories.recovery[0],
             INTENT_FORMAT, encode_intent(self.commit_version, self.commit_time))
@@ -459,7 +475,7 @@ class JointAgent:
             message = self.belief.fresh(other_id, now) \
                 if track.cooperative and other_id not in self.liars else None
             heard[other_id] = message
-            if message is not None and now - message.stamp <= p.delay_bound_s:
+            if message is not None and now - message.stamp <= p.delay_bound_s + TIME_TOLERANCE:
                 stamps.append(message.stamp)
         own, tag = self._snapshot(stamps)
         own_names = [CONTINUE, *own.maneuvers]
@@ -478,7 +494,7 @@ class JointAgent:
             track = tracks[other_id]
             message = heard[other_id]
             if message is not None and message.current is not None:
-                fresh = now - message.stamp <= p.delay_bound_s
+                fresh = now - message.stamp <= p.delay_bound_s + TIME_TOLERANCE
                 intent = decode_intent(message)
                 commit_time = intent[1] if intent else None
                 if message.active and (fresh or (
