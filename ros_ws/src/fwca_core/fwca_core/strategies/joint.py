@@ -446,8 +446,9 @@ class JointAgent:
         # The tag is a maneuver id or '' (going on as now), as the message format has it.
         return TrajectoryMessage(
             self.id, self.sequence, now, trajectories.maneuvers, trajectories.positions,
-            '' if self.tag == CONTINUE else self.tag, self.active, self.span, np.asarray(own.position, dtype=float),
-            np.asarray(own.velocity, dtype=float), trajectories.current[0],
+            '' if self.tag == CONTINUE else self.tag, self.active, self.span,
+            np.asarray(own.position, dtype=float), np.asarray(own.velocity, dtype=float),
+            trajectories.current[0],
             None if trajectories.recovery is None else trajectories.recovery[0],
             INTENT_FORMAT, encode_intent(self.commit_version, self.commit_time))
 
