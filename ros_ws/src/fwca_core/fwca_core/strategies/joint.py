@@ -263,7 +263,10 @@ class Decision:
     """The outcome of one joint decision.
 
     solution: {member id: option name}; own: the own option index; intrusion: (M,) m, the
-    own options' summed intrusion against every other node at the solution; nodes: by id.
+    own options' summed intrusion against every other node at the solution; nodes: by id;
+    trigger: s, when the cluster's first intrusion begins; node_list: the nodes, own first;
+    assignment: {node index: option index}; near: (n, n) bool, which nodes can meet within the
+    horizon; in_cluster: the node indices of the cluster.
     """
 
     time: float
@@ -272,7 +275,11 @@ class Decision:
     own: int
     intrusion: np.ndarray
     nodes: dict
-    trigger: float = math.inf  # s: when the cluster's first intrusion begins
+    trigger: float
+    node_list: list
+    assignment: dict
+    near: np.ndarray
+    in_cluster: set
 
 
 class JointAgent:
@@ -297,7 +304,8 @@ class JointAgent:
         self.decision: Decision | None = None
         self.sequence = 0
         self.commanded_now = False  # a command went out at this tick (prediction_requests)
-        self.in_range: list[int] = []
+        self.in_range: list[int] = []  # picture rows of the aircraft in range
+        self._ids: Sequence[str] = ()  # the picture's ids, for the rows
         self.pool: list[str] = []
         self.events: list[dict[str, Any]] = []
         self.decisions: list[dict[str, Any]] = []
@@ -464,7 +472,7 @@ class JointAgent:
         return chosen
 
     def _nodes(self, now):
-        """Return the Nodes of everyone in range (own first), and the own node's velocity."""
+        """Return the Nodes of everyone in range, own first."""
         p = self.parameters
         horizon, points = self.algorithm.prediction_horizon_s, self.algorithm.prediction_points
         tracks = self.belief.tracks
@@ -618,12 +626,8 @@ class JointAgent:
                 stacked, t0s, intruding, thresholds[intruding[:, 0], intruding[:, 1]],
                 algorithm.ud_a, algorithm.ud_b, step, points).min())
         decision = Decision(now, [nodes[i].id for i in cluster], solution, assignment[0],
-                            own_intrusion, {node.id: node for node in nodes}, trigger)
-        decision.assignment = assignment  # type: ignore[attr-defined]
-        decision.near = near  # type: ignore[attr-defined]
-        decision.table = table  # type: ignore[attr-defined]
-        decision.node_list = nodes  # type: ignore[attr-defined]
-        decision.in_cluster = in_cluster  # type: ignore[attr-defined]
+                            own_intrusion, {node.id: node for node in nodes}, trigger, nodes,
+                            assignment, near, in_cluster)
         self.decision = decision
         if own_node.kind == MEMBER:
             self.tag = own_node.names[assignment[0]]
