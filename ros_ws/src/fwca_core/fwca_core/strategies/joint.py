@@ -82,6 +82,9 @@ class JointParameters:
     cluster_margin_m: float = field(default=20.0, metadata=parameter(
         'present trajectories within the threshold plus this link into one cluster, m',
         low=0.0))
+    max_nodes: int = field(default=32, metadata=parameter(
+        'most aircraft in range one decision considers, nearest first (dense swarms)', low=2,
+        high=1024))
     max_cluster: int = field(default=16, metadata=parameter(
         'most aircraft decided jointly; the rest of a cluster stay obstacles', low=2,
         high=64))
@@ -361,6 +364,12 @@ class JointAgent:
         self.belief.tracks.update(now, picture.ids, picture.positions, picture.velocities,
                                   picture.cooperative, picture.wing_spans)
         self.in_range = [k for k in in_range if picture.ids[k] != self.id]
+        if len(self.in_range) >= self.parameters.max_nodes:
+            # A dense swarm: the nearest only, so that a decision's cost stays bounded.
+            own = picture.positions[picture.ids.index(self.id)]
+            gaps = np.linalg.norm(picture.positions[self.in_range] - own, axis=1)
+            keep = np.lexsort((self.in_range, gaps))[:self.parameters.max_nodes - 1]
+            self.in_range = sorted(self.in_range[k] for k in keep.tolist())
         age = self.parameters.liar_check_age_s
         for k in self.in_range:
             other = picture.ids[k]
