@@ -179,7 +179,7 @@ def test_a_late_lossy_link(seed):
 def test_a_very_late_very_lossy_link():
     """four_aircraft at 0.5 s and 30 % loss: kept on two seeds of three, never below MASD.
 
-    Seed 1 comes to 44.4 m against 60 m (the paper's agents: 34.7 m); docs/algorithm.md
+    Seed 2 comes to 44.7 m against 60 m (the paper's agents, seed 1: 34.7 m); docs/algorithm.md
     reports it as the joint strategy's known shortfall.
     """
     scenario = load_scenario(scenarios_dir() / 'four_aircraft.yaml', config_dir())

@@ -76,7 +76,7 @@ MEMBER, FIXED, OBSTACLE = 'member', 'fixed', 'obstacle'
 class JointParameters:
     """The joint strategy's own parameters (config/algorithm.yaml `strategies.joint`)."""
 
-    delay_bound_s: float = field(default=0.3, metadata=parameter(
+    delay_bound_s: float = field(default=0.6, metadata=parameter(
         'a message older than this is stale: its sender may fly any of its options, s',
         low=0.0, high=10.0))
     cluster_margin_m: float = field(default=20.0, metadata=parameter(
