@@ -239,6 +239,45 @@ def test_a_liar_is_caught_and_treated_as_non_cooperative(tmp_path, monkeypatch):
     assert all(agent.liars_caught == 0 for agent in engine.agent_list)
 
 
+class _ForcedAgent(JointAgent):
+    """Commits a given maneuver at 6.5 s whatever its decision (both aircraft at once)."""
+
+    FORCED = {'A': 'roll_pull_+60', 'B': 'roll_pull_-60'}
+
+    def act(self, now, ids, own):
+        if abs(now - 6.5) < 1e-6:
+            decision = self.decide(now, ids)
+            command = self._commit(now, decision, self.FORCED[self.id], 'activation')
+            self.commanded_now = True
+            return command
+        return super().act(now, ids, own)
+
+
+class _ForcedStrategy(JointStrategy):
+    name = 'joint_forced'
+
+    def make_agent(self, aircraft, mailbox=None):
+        return _ForcedAgent(aircraft, self.algorithm, self.parameters, mailbox)
+
+
+def test_two_committed_aircraft_do_not_recover_into_each_other(tmp_path, monkeypatch):
+    """Head-on, both committed at the same instant: neither recovers while the other might.
+
+    Each checks its way back against the other's maneuver and the other's way back, so no
+    recovery is followed by a new activation of the pair within a second (flip-flop).
+    """
+    monkeypatch.setitem(REGISTRY, _ForcedStrategy.name, _ForcedStrategy)
+    scenario = _write(tmp_path, 'forced', 60.0, [('A', (0.0, 0.0, 3000.0, 0.0, 70)),
+                                                 ('B', (0.0, 1400.0, 3000.0, 180.0, 70))],
+                      duration=14.0, dsd=19.2)
+    _, result = fly(scenario, strategy=_ForcedStrategy.name)
+    recoveries = [e['t'] for e in result.events if e['kind'] == 'recovery']
+    starts = [e['t'] for e in result.events if e['kind'] in ('activation', 'switch')
+              and e['t'] > 6.5]
+    assert recoveries and all(not 0.0 < s - r <= 1.0 for r in recoveries for s in starts)
+    assert closest(result) >= scenario.safe_distance
+
+
 def test_joint_through_the_graph_equals_the_engine(tmp_path, graph_env):
     """`run --strategy joint`: the agent nodes decide as the engine does."""
     from test_graph import comparable, engine_summary, fwca

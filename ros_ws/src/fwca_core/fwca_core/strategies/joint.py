@@ -132,6 +132,7 @@ class Node:
     t0: float
     span: float
     start: int = 0
+    recovery: np.ndarray | None = None  # (1, K, 3): a committed aircraft's way back
 
 
 @numba.njit(cache=True)
@@ -519,7 +520,9 @@ class JointAgent:
                         commit_time is not None and
                         now - commit_time < self.algorithm.min_dwell_s)):
                     nodes.append(Node(other_id, FIXED, message.current[None],
-                                      [message.active], message.stamp, message.wing_span))
+                                      [message.active], message.stamp, message.wing_span,
+                                      recovery=None if message.recovery is None
+                                      else message.recovery[None]))
                     continue
                 names = [CONTINUE, *message.maneuvers]
                 options = np.concatenate([message.current[None], message.positions])
@@ -700,6 +703,9 @@ class JointAgent:
                 options = node.options[picks]
             elif node.kind == MEMBER:
                 options = node.options[:1]
+            elif node.kind == FIXED and members == 'both' and node.recovery is not None:
+                # It may recover at the same moment as this aircraft: its way back counts.
+                options = np.concatenate([node.options, node.recovery])
             else:
                 options = node.options
             times = common_grid([t0, node.t0], step, points)
