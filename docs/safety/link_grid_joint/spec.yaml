@@ -1,0 +1,28 @@
+name: link_grid_joint
+seed: 2027
+encounters: 500
+aircraft:
+- 2
+- 16
+families:
+  convergence: 0.5
+  ring: 0.1
+  formations: 0.1
+  merge: 0.1
+  overtake: 0.05
+  vertical: 0.05
+  near_miss: 0.1
+conditions:
+  latency:
+  - 0.0
+  - 0.1
+  - 0.25
+  - 0.5
+  jitter:
+  - 0.0
+  loss:
+  - 0.0
+  - 0.1
+  - 0.3
+  strategy:
+  - joint
