@@ -48,7 +48,7 @@ from ..cdr import seconds_of, split_stamp
 from ..datalink import TIME_TOLERANCE
 from ..evaluation import _pad_kernel, _sample, common_grid, pad_matrix
 from ..flight import AutopilotCommand, hold_command_of
-from ..generation import MIN_DIVE_ALTITUDE
+from ..generation import MIN_DIVE_ALTITUDE, velocity_frame
 from ..parameters import parameter
 from ..prediction import (
     CONTINUE,
@@ -208,15 +208,9 @@ def rotated_offsets(own_options: Floats, own_current: Floats, own_velocity: Floa
     The offsets are written in the own velocity frame (forward, right, up) and rebuilt in the
     other's: what another aircraft of the same kind could do from its own track.
     """
-    def frame(velocity):
-        forward = velocity / max(float(np.linalg.norm(velocity)), 1e-9)
-        right = np.array([forward[1], -forward[0], 0.0])
-        right /= max(float(np.linalg.norm(right)), 1e-9)
-        return np.stack([forward, right, np.cross(right, forward)])
-
     offsets = own_options - own_current[None]
-    local = offsets @ frame(own_velocity).T
-    return local @ frame(other_velocity)
+    local = offsets @ np.array(velocity_frame(own_velocity)).T
+    return local @ np.array(velocity_frame(other_velocity))
 
 
 def first_intrusion(positions_a: Floats, t0_a: float, positions_b: Floats, t0_b: float,
@@ -355,8 +349,15 @@ class JointAgent:
         self.belief.messages[message.sender] = message
 
     def threshold(self, other_span: float) -> float:
-        """Return what PAD is compared with: MASD, the lag allowance and the margin, m."""
-        return masd(self.dsd, self.span, other_span) + self.algorithm.lag_allowance_m + \
+        """Return what PAD is compared with against another aircraft, m (pair_threshold)."""
+        return self.pair_threshold(self.span, other_span)
+
+    def pair_threshold(self, span_a, span_b):
+        """Return MASD + the lag allowance + the separation margin of two spans, m.
+
+        Floats, or arrays that broadcast (every pair of a decision at once).
+        """
+        return masd(self.dsd, span_a, span_b) + self.algorithm.lag_allowance_m + \
             self.parameters.separation_margin_m
 
     # ---- threat management: tracks, and the check of declarations --------------------------
@@ -489,7 +490,7 @@ class JointAgent:
         stamps = []
         heard = {}
         for k in self.in_range:
-            other_id = self._id_of(k)
+            other_id = self._ids[k]
             track = tracks[other_id]
             message = self.belief.fresh(other_id, now) \
                 if track.cooperative and other_id not in self.liars else None
@@ -509,7 +510,7 @@ class JointAgent:
         own_velocity = (own.current[0, 1] - own.current[0, 0]) / \
             self.algorithm.prediction_step_s
         for k in self.in_range:
-            other_id = self._id_of(k)
+            other_id = self._ids[k]
             track = tracks[other_id]
             message = heard[other_id]
             if message is not None and message.current is not None:
@@ -548,9 +549,6 @@ class JointAgent:
                                   track.wing_span))
         return nodes
 
-    def _id_of(self, k):
-        return self._ids[k]
-
     def decide(self, now: float, ids: Sequence[str]) -> Decision | None:
         """Make the joint decision of the own cluster (see the module docstring)."""
         if self.belief.own.positions is None:
@@ -562,8 +560,7 @@ class JointAgent:
         n = len(nodes)
         step, points = algorithm.prediction_step_s, algorithm.prediction_points
         spans = np.array([node.span for node in nodes])
-        thresholds = masd(self.dsd, spans[:, None], spans[None, :]) + \
-            algorithm.lag_allowance_m + p.separation_margin_m
+        thresholds = self.pair_threshold(spans[:, None], spans[None, :])
         counts = np.array([len(node.options) for node in nodes], dtype=np.int64)
         stacked = np.zeros((n, int(counts.max()), points, 3))
         for k, node in enumerate(nodes):
