@@ -179,8 +179,8 @@ def test_a_late_lossy_link(seed):
 def test_a_very_late_very_lossy_link():
     """four_aircraft at 0.5 s and 30 % loss: kept on two seeds of three, never below MASD.
 
-    Seed 2 comes to 44.7 m against 60 m (the paper's agents, seed 1: 34.7 m); docs/algorithm.md
-    reports it as the joint strategy's known shortfall.
+    At ee20d1e all three seeds keep 69.9 m (the paper's agents, seed 1: 34.7 m); before the
+    recovery check took committed aircraft's ways back, seed 2 came to 44.7 m.
     """
     scenario = load_scenario(scenarios_dir() / 'four_aircraft.yaml', config_dir())
     distances = [closest(fly(scenario, latency=0.5, loss=0.3, seed=seed)[1])
