@@ -208,9 +208,13 @@ def rotated_offsets(own_options: Floats, own_current: Floats, own_velocity: Floa
     The offsets are written in the own velocity frame (forward, right, up) and rebuilt in the
     other's: what another aircraft of the same kind could do from its own track.
     """
+    def frame(velocity: Floats) -> Floats:
+        """(3, 3): rows forward, right, up (generation.velocity_frame)."""
+        return np.array([list(axis) for axis in velocity_frame(velocity.tolist())])
+
     offsets = own_options - own_current[None]
-    local = offsets @ np.array(velocity_frame(own_velocity)).T
-    return local @ np.array(velocity_frame(other_velocity))
+    local = offsets @ frame(own_velocity).T
+    return local @ frame(other_velocity)
 
 
 def first_intrusion(positions_a: Floats, t0_a: float, positions_b: Floats, t0_b: float,
