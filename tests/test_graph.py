@@ -45,8 +45,8 @@ def engine_summary(name, **options):
 
 
 def comparable(summary):
-    """Return a summary without its wall time (the one field that depends on the machine)."""
-    return {k: v for k, v in summary.items() if k != 'wall_time'}
+    """Return a summary without what the in-process engine cannot have: wall time, signatures."""
+    return {k: v for k, v in summary.items() if k not in ('wall_time', 'authentication')}
 
 
 def messages(path, topics=None):
@@ -405,7 +405,8 @@ def test_bad_datalink_messages_are_dropped_counted_and_change_nothing(tmp_path, 
     """Junk on /datalink during a run is dropped and counted, and changes no decision.
 
     A publisher of its own floods the topic with every kind of bad message; the run's decisions
-    and distances are those of a clean run.
+    and distances are those of a clean run. Authentication is off, so that these checks are the
+    only ones (with it on the junk would be dropped as unsigned first: test_authentication).
     """
     script = tmp_path / 'junk.py'
     script.write_text(JUNK_PUBLISHER)
@@ -414,8 +415,8 @@ def test_bad_datalink_messages_are_dropped_counted_and_change_nothing(tmp_path, 
     try:
         # lockstep keeps the outcome exact; the per-tick delay stretches the run so that the
         # junk has seconds to arrive in
-        fwca(['run', 'head_on', '--agent-param', 'debug_tick_delay=0.02', '--out',
-              str(tmp_path / 'run')], graph_env)
+        fwca(['run', 'head_on', '--no-auth', '--agent-param', 'debug_tick_delay=0.02',
+              '--out', str(tmp_path / 'run')], graph_env)
     finally:
         flood.terminate()
         output, _ = flood.communicate(timeout=10)

@@ -98,9 +98,9 @@ def test_the_launch_file_starts_the_run_graph_with_parameters_the_nodes_declare(
     spec.loader.exec_module(launch_file)
     description = launch_file.generate_launch_description()
     arguments = [a.args[0] for a in description.args[0][:-1]]
-    assert arguments == ['scenario', 'mode', 'strategy', 'out']
+    assert arguments == ['scenario', 'mode', 'strategy', 'out', 'auth', 'keys']
     context = {'scenario': str(ROOT / 'scenarios' / 'head_on.yaml'), 'mode': 'lockstep',
-               'strategy': 'mvp', 'out': str(tmp_path)}
+               'strategy': 'mvp', 'out': str(tmp_path), 'auth': 'true', 'keys': ''}
     nodes = description.args[0][-1].kwargs['function'](context)
     setup = (ROOT / 'ros_ws' / 'src' / 'fwca_sim' / 'setup.py').read_text()
     assert [n.kwargs['executable'] for n in nodes] == ['recorder', 'agent', 'agent', 'world']
@@ -119,6 +119,8 @@ def test_the_launch_file_starts_the_run_graph_with_parameters_the_nodes_declare(
             assert not undeclared, (executable, undeclared)
             if executable == 'agent':
                 assert made.strategy.name == 'mvp'
+                assert made.signer is not None  # fresh keys made in OUT/keys
+                assert (tmp_path / 'keys' / 'keystore.json').exists()
             made.destroy_node()
         finally:
             rclpy.shutdown(context=context_ros)

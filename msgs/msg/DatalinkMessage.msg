@@ -2,7 +2,7 @@
 # Every receiving agent passes it through the core's channel model (latency, jitter, loss) before
 # its modules see it. Positions are map (ENU) metres; point k of a trajectory is at
 # header.stamp + (k + 1) * horizon / points. The fixed-size fields come first so that a receiver
-# can read sender, sequence, stamp and position without decoding the trajectories.
+# can read sender, sequence, stamp, position and signature without decoding the trajectories.
 
 # stamp: simulated time the trajectories were predicted at; frame_id: map
 std_msgs/Header header
@@ -15,6 +15,11 @@ geometry_msgs/Point position
 geometry_msgs/Vector3 velocity
 # sender's wing span, m
 float64 wing_span
+# datalink authentication (docs/formats.md, "Datalink authentication"): the signer's key id (the
+# first 8 bytes of SHA-256 of its Ed25519 public key) and its Ed25519 signature over the message's
+# CDR bytes, encapsulation included, without these 64 signature bytes; all zero when unsigned
+uint8[8] key_id
+uint8[64] signature
 # sender's preferred maneuver (its tag); empty before its first evaluation
 string tag
 # maneuver the sender is flying; empty when none

@@ -171,12 +171,17 @@ def summarise(path: str | Path) -> dict[str, Any]:
     for topic, counts in read_json_topics(path, lambda t: t.endswith(DATALINK_STATS_SUFFIX)):
         last_stats[topic] = counts
     stats = [total_counts(last_stats[t] for t in sorted(last_stats))] if last_stats else []
+    from .authentication import total_authentication
+    authentication = total_authentication(last_stats[t]['authentication']
+                                          for t in sorted(last_stats)
+                                          if 'authentication' in last_stats[t])
     return build_summary(
         metadata.get('scenario', path.stem), metadata.get('safe_distance', 0.0), tracks.ids,
         tracks.times, tracks.positions, duration=metadata.get('duration', tracks.times[-1]),
         wall_time=metadata.get('flight_wall_time', wall_time_span(path)),
         activations=activations, datalink=stats[-1] if stats else None,
-        missed_deadlines=count_messages(path, lambda topic: topic.endswith(MISSED_SUFFIX)))
+        missed_deadlines=count_messages(path, lambda topic: topic.endswith(MISSED_SUFFIX)),
+        authentication=authentication)
 
 
 def count_messages(path: str | Path, wanted: Callable[[str], bool]) -> int:

@@ -65,15 +65,17 @@ def pairwise_minima(ids: Sequence[str], times: Floats, positions: Floats) -> lis
 def build_summary(scenario_name: str, safe_distance: float, ids: Sequence[str],
                   times: Floats, positions: Floats, *, duration: float, wall_time: float,
                   activations: Iterable[dict] = (), datalink: dict | None = None,
-                  missed_deadlines: int = 0) -> dict:
+                  missed_deadlines: int = 0, authentication: dict | None = None) -> dict:
     """Return the summary.json document (docs/formats.md) of one run.
 
     wall_time: wall s the flight itself took; missed_deadlines: module deadlines missed in
-    realtime mode (0 in lockstep and in the in-process engine).
+    realtime mode (0 in lockstep and in the in-process engine); authentication: the datalink
+    authentication's counts of a run through the graph (authentication.total_authentication),
+    None in-process (no wire, nothing signed): then the document has no such block.
     """
     pairs = pairwise_minima(ids, times, positions)
     sim_time = float(times[-1]) if len(times) else 0.0
-    return {
+    document = {
         'scenario': scenario_name,
         'completed': bool(len(times)) and sim_time >= duration - 1e-6,
         'sim_time': round(sim_time, 3),
@@ -86,6 +88,9 @@ def build_summary(scenario_name: str, safe_distance: float, ids: Sequence[str],
         'datalink': dict(datalink or {'sent': 0, 'delivered': 0, 'dropped': 0}),
         'missed_deadlines': int(missed_deadlines),
     }
+    if authentication is not None:
+        document['authentication'] = authentication
+    return document
 
 
 def write_summary(summary: dict, path: Path) -> None:

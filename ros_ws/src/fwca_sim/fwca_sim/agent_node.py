@@ -13,6 +13,11 @@ is published; in realtime mode it reports each module that finished past its dea
 Datalink QoS: RELIABLE with KEEP_ALL history, publisher and subscribers alike. Loss and delay
 are the channel model's job, drawn per (seed, sender, receiver, sequence); the transport itself
 must lose nothing, or the run would depend on DDS timing and the two engines would disagree.
+
+Authentication (parameters keystore and signing_key; fwca_core.authentication): every message
+sent is signed, and every message from a cooperative sender is checked before anything else
+counts it, so a forged, tampered, replayed or unsigned one changes nothing, not even the
+lockstep's accounting of what has arrived.
 """
 
 import dataclasses
@@ -29,10 +34,11 @@ from fwca_msgs.msg import (
     Tick,
     TickDone,
 )
+import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 import rclpy
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
@@ -42,6 +48,7 @@ from fwca_core.algorithm_config import (
     ManeuverStyle,
     with_scenario_surveillance,
 )
+from fwca_core.authentication import load_keystore, load_signing_key, Signer, Verifier
 from fwca_core.datalink import channel_config_for, DatalinkChannel
 from fwca_core.errors import ConfigError
 from fwca_core.parameters import parameter_specs
@@ -58,16 +65,19 @@ from . import topics
 from .convert import (
     command_message,
     datalink_message,
+    datalink_signature,
     MalformedMessageError,
     own_state_of,
     peek_datalink,
     picture_of,
+    sign_datalink,
     stamp_of,
     trajectory_message,
 )
 from .executors import FINAL_DRAIN_S, node_main, spin_for
 from .markers import agent_markers
 
+LIE_OFFSET_M = 100.0  # how far north of its flight a lying agent (debug_liar) declares it
 MARKERS_EVERY = 5  # cones for viewers with every fifth prediction (2 Hz)
 _ROS_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
               float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
@@ -99,6 +109,14 @@ class AgentNode(Node):
         self.expected_recorders = self._declare(
             'wait_for_recorders', 0, 'start only when this many recorders hear every topic',
             low=0)
+        self.lies = self._declare(
+            'debug_liar', '', "test hook: the id of an aircraft whose agent lies, declaring "
+            f"every trajectory {LIE_OFFSET_M:.0f} m north of what it flies ('': none)") == \
+            self.aircraft_id
+        keystore = self._declare('keystore', '', "the swarm's keystore.json ('': datalink "
+                                 'authentication off: sign nothing, check nothing)')
+        signing_key = self._declare('signing_key', '', "this aircraft's signing key file "
+                                    '(with keystore)')
         self.scenario = load_scenario(scenario_file, config)
         loaded = load_algorithm_config(f'{config}/algorithm.yaml')
         strategy = self._declare('strategy', loaded.strategy, 'collision-avoidance strategy: '
@@ -127,6 +145,7 @@ class AgentNode(Node):
         cooperative = [s.id for s in self.scenario.aircraft if s.cooperative]
         self.receiver = Receiver(self.aircraft_id, channel, cooperative, self.schedule,
                                  self.algorithm.datalink_range_m)
+        self.signer, self.verifier = self._authentication(keystore, signing_key, cooperative)
         self.maneuver_ids = set(self.algorithm.maneuver_ids)
         self.own_positions = {}  # tick -> own true position, for the range of messages heard
         self.own_states = {}  # tick -> AircraftState with the onboard arrays, not yet used
@@ -170,6 +189,15 @@ class AgentNode(Node):
         self.ticks_processed = 0
         self._marks = []
         self._stamp = None
+
+    def _authentication(self, keystore, signing_key, cooperative):
+        """Return (Signer, Verifier) of the keystore and own key, or (None, None) when off."""
+        if not keystore:
+            return None, None
+        if not signing_key:
+            raise ConfigError(['parameter signing_key: needed with parameter keystore'])
+        public = load_keystore(keystore, required=cooperative)
+        return Signer(load_signing_key(signing_key, self.aircraft_id, public)), Verifier(public)
 
     def _own_publisher(self, message_type, topic):
         return self.create_publisher(message_type, topics.own(topic), topic.qos)
@@ -242,6 +270,15 @@ class AgentNode(Node):
             return
         if sender == self.aircraft_id:
             return  # DDS hands a node its own messages too
+        if self.verifier is not None and sender in self.contiguous:
+            # Before the lockstep accounting: a forged sequence number must not count as heard.
+            try:
+                key_id, signature, signed = datalink_signature(raw)
+            except MalformedMessageError:
+                self.receiver.reject('malformed')
+                return
+            if self.verifier.check(sender, sequence, key_id, signature, signed) is not None:
+                return
         if sender in self.contiguous:
             self.seen[sender].add(sequence)
             while self.contiguous[sender] + 1 in self.seen[sender]:
@@ -403,7 +440,11 @@ class AgentNode(Node):
     def send(self, outgoing):
         """Publish the agent's datalink message (and, every few, its cones for viewers)."""
         for _, message in outgoing:
-            self.datalink_pub.publish(datalink_message(message, self._stamp))
+            if self.lies:
+                message = declared_elsewhere(message, np.array([0.0, LIE_OFFSET_M, 0.0]))
+            raw = serialize_message(datalink_message(message, self._stamp))
+            self.datalink_pub.publish(raw if self.signer is None else
+                                      sign_datalink(raw, self.signer))
             self.datalink_sent += 1
             self._marks.append(('datalink out', time.monotonic()))
             if self.datalink_sent % MARKERS_EVERY == 1 or MARKERS_EVERY == 1:
@@ -445,7 +486,10 @@ class AgentNode(Node):
 
     def publish_stats(self):
         """Publish this receiver's datalink counts (summary.json adds them up)."""
-        self.stats_pub.publish(String(data=json.dumps(self.receiver.counts())))
+        counts = self.receiver.counts()
+        counts['authentication'] = (self.verifier.counts() if self.verifier is not None
+                                    else Verifier({}).counts(enabled=False))
+        self.stats_pub.publish(String(data=json.dumps(counts)))
 
     def datalink_ready(self):
         """Return whether everything this agent publishes will be heard from the first tick.
@@ -463,6 +507,14 @@ class AgentNode(Node):
                 and self.done_pub.get_subscription_count() >= (1 if self.mode == 'lockstep'
                                                                else 0)
                 and all(p.get_subscription_count() >= recorder for p in logs))
+
+
+def declared_elsewhere(message, offset):
+    """Return a TrajectoryMessage whose every position is moved by `offset` (m ENU)."""
+    return dataclasses.replace(
+        message, position=message.position + offset, positions=message.positions + offset,
+        current=None if message.current is None else message.current + offset,
+        recovery=None if message.recovery is None else message.recovery + offset)
 
 
 def _header(stamp):

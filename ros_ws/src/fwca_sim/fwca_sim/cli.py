@@ -10,10 +10,13 @@ from datetime import datetime
 import json
 import os
 from pathlib import Path
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 
+from fwca_core.authentication import KEYSTORE_FILE
 from fwca_core.errors import ConfigError
 from fwca_core.paths import config_dir, project_root, scenarios_dir
 
@@ -79,10 +82,13 @@ def command_run(options):
     from .monitor import Monitor
     scenario = load_or_exit(resolve_scenario(options.scenario))
     _check_overrides(options)
+    agents = [] if options.no_ca else [s.id for s in scenario.aircraft if s.cooperative]
+    keys, scratch = _datalink_keys(options, agents)
     out = _output_dir(options, scenario)
+    if keys is not None:
+        shutil.copyfile(keys / KEYSTORE_FILE, out / KEYSTORE_FILE)
     mcap_path = out / 'run.mcap'
     env = launcher.graph_environment(options.domain_id)
-    agents = [] if options.no_ca else [s.id for s in scenario.aircraft if s.cooperative]
     if options.mode == 'realtime':
         world_mode, rate = 'realtime', 1.0
     elif agents:
@@ -95,7 +101,8 @@ def command_run(options):
     print(f'fwca: flying {scenario.name} ({len(scenario.aircraft)} aircraft, {len(agents)} '
           f'agents, {scenario.duration} s, {world_mode}) -> {out}', flush=True)
     metadata = run_metadata(scenario, options)
-    metadata.update(engine='ros2 graph', agents=agents, world_mode=world_mode)
+    metadata.update(engine='ros2 graph', agents=agents, world_mode=world_mode,
+                    authentication=keys is not None)
     overrides = {
         'seed': -1 if options.seed is None else options.seed,
         'latency': -1.0 if options.latency is None else options.latency,
@@ -104,7 +111,7 @@ def command_run(options):
         **({'strategy': options.strategy} if options.strategy else {}),
         **_agent_params(options)}
     plan = launcher.graph_plan(scenario, config_dir(), agents, world_mode, rate, mcap_path,
-                               metadata, overrides)
+                               metadata, overrides, keys)
     if options.foxglove is not None:
         plan[0].parameters['foxglove_port'] = options.foxglove  # the recorder serves it
         print(f'fwca: Foxglove live view: open ws://127.0.0.1:{options.foxglove or "<port>"} '
@@ -131,6 +138,8 @@ def command_run(options):
         return 130
     finally:
         monitor.stop()
+        if scratch is not None:
+            scratch.cleanup()  # the run's own signing keys are used once, then gone
     summary = _summarise(mcap_path, out)
     wall = time.monotonic() - wall_start
     _report_processes(processes, summary, out, wall)
@@ -139,6 +148,39 @@ def command_run(options):
           f'of wall time (summary.json wall_time), the whole command {wall:.1f} s with start-up '
           f'and shutdown; recording {mcap_path}')
     return 0
+
+
+def _datalink_keys(options, agents):
+    """Return (keys folder or None, its TemporaryDirectory or None) for the run's agents.
+
+    --no-auth: none. --keys DIR: that folder, checked (every agent's key against the keystore)
+    before anything starts. Else a fresh key per agent in a private temporary folder, removed
+    after the run. The caller copies the keystore (public keys only) to the run's folder, so the
+    recording's signatures can be checked later.
+    """
+    from fwca_core.authentication import (
+        load_keystore,
+        load_signing_key,
+        make_keys,
+        signing_key_file,
+    )
+    if options.no_auth or not agents:
+        return None, None
+    scratch = None
+    if options.keys:
+        keys = Path(options.keys).resolve()
+        try:
+            public = load_keystore(keys / KEYSTORE_FILE, required=agents)
+            for aircraft_id in agents:
+                load_signing_key(signing_key_file(keys, aircraft_id), aircraft_id, public)
+        except ConfigError as error:
+            print(f'--keys: {error}', file=sys.stderr)
+            sys.exit(EXIT_BAD_INPUT)
+    else:
+        scratch = tempfile.TemporaryDirectory(prefix='fwca-keys-')
+        keys = Path(scratch.name)
+        make_keys(keys, agents)
+    return keys, scratch
 
 
 def _report_processes(processes, summary, out, wall):
@@ -485,6 +527,12 @@ def build_parser():
                      'DIR/run.mcap.foxglove)')
     run.add_argument('--domain-id', type=int, default=None,
                      help="ROS_DOMAIN_ID for the run (default: the environment's)")
+    run.add_argument('--no-auth', action='store_true',
+                     help='datalink authentication off: agents sign nothing and believe any '
+                     'well-formed message (default: on, with a fresh key per agent)')
+    run.add_argument('--keys', metavar='DIR', default=None,
+                     help="the swarm's keys: DIR/keystore.json and each agent's DIR/<id>.key "
+                     '(docs/formats.md; default: fresh keys for this run)')
     run.set_defaults(handler=command_run)
 
     sim = commands.add_parser(

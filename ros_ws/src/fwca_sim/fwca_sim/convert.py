@@ -10,6 +10,7 @@ from builtin_interfaces.msg import Time
 from fwca_msgs.msg import AircraftCommand, DatalinkMessage, Tick
 import numpy as np
 
+from fwca_core.authentication import KEY_ID_BYTES, SIGNATURE_BYTES
 from fwca_core.belief import TrajectoryMessage
 from fwca_core.cdr import seconds_of, split_stamp
 from fwca_core.flight import AutopilotCommand
@@ -97,12 +98,8 @@ def _string(data, offset):
     return text, offset + 4 + length
 
 
-def peek_datalink(raw):
-    """Read (stamp s, sender, sequence, position (3,)) from a DatalinkMessage's CDR bytes.
-
-    Costs a few struct reads, so a receiver can drop what is out of range, unknown or bad
-    without decoding the trajectories. Offsets count from after the 4-byte encapsulation.
-    """
+def _peek(raw):
+    """Return (stamp s, sender, sequence, position (3,), offset of key_id in raw)."""
     if len(raw) > MAX_DATALINK_BYTES:
         raise MalformedMessageError('oversized')
     data = memoryview(raw)[4:]
@@ -115,7 +112,47 @@ def peek_datalink(raw):
         position = struct.unpack_from('<3d', data, offset + 8)
     except (struct.error, UnicodeDecodeError) as error:
         raise MalformedMessageError(str(error)) from None
-    return seconds_of(sec, nanosec), sender, sequence, np.array(position)
+    # key_id follows sequence (8 bytes), position, velocity (24 each) and wing_span (8)
+    key_id_at = 4 + offset + 64
+    return seconds_of(sec, nanosec), sender, sequence, np.array(position), key_id_at
+
+
+def peek_datalink(raw):
+    """Read (stamp s, sender, sequence, position (3,)) from a DatalinkMessage's CDR bytes.
+
+    Costs a few struct reads, so a receiver can drop what is out of range, unknown or bad
+    without decoding the trajectories. Offsets count from after the 4-byte encapsulation.
+    """
+    return _peek(raw)[:4]
+
+
+def _signature_span(raw):
+    """Return the offsets (key id, signature, end of signature) in a message's bytes."""
+    key_id_at = _peek(raw)[4]
+    signature_at = key_id_at + KEY_ID_BYTES
+    end = signature_at + SIGNATURE_BYTES
+    if end > len(raw):
+        raise MalformedMessageError('too short for its signature')
+    return key_id_at, signature_at, end
+
+
+def sign_datalink(raw, signer):
+    """Return a serialized DatalinkMessage signed by an authentication.Signer.
+
+    The key id goes in first, so the signature covers it too (docs/formats.md).
+    """
+    key_id_at, signature_at, end = _signature_span(raw)
+    signed = bytearray(raw)
+    signed[key_id_at:signature_at] = signer.key_id
+    signed[signature_at:end] = signer.sign(bytes(signed[:signature_at] + signed[end:]))
+    return bytes(signed)
+
+
+def datalink_signature(raw):
+    """Return (key id, signature, the bytes it signs) of a serialized DatalinkMessage."""
+    key_id_at, signature_at, end = _signature_span(raw)
+    raw = bytes(raw)
+    return raw[key_id_at:signature_at], raw[signature_at:end], raw[:signature_at] + raw[end:]
 
 
 def trajectory_message(msg, maneuver_ids, points):

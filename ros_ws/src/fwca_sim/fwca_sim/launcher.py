@@ -26,7 +26,7 @@ class NodePlan:
 
 
 def graph_plan(scenario, config_dir, agents, world_mode, rate, recording, metadata,
-               agent_overrides=None):
+               agent_overrides=None, keys=None):
     """Return the NodePlans of a run: recorder, one agent per id, world (start in that order).
 
     The one description of the graph: `tools/fwca run` starts it as processes, and
@@ -36,14 +36,22 @@ def graph_plan(scenario, config_dir, agents, world_mode, rate, recording, metada
     :param world_mode: lockstep, realtime or unpaced; rate: the world's real-time factor
     :param recording: the MCAP file to write; metadata: its fwca_run record (a dict)
     :param agent_overrides: further agent parameters (seed, latency, strategy...)
+    :param keys: the folder of the swarm's keystore.json and each agent's <id>.key
+        (fwca_core.authentication), or None: datalink authentication off
     """
+    from fwca_core.authentication import KEYSTORE_FILE, signing_key_file
+
     from .topics import recorded
     plan = []
     for aircraft_id in agents:
+        authentication = {} if keys is None else {
+            'keystore': str(Path(keys) / KEYSTORE_FILE),
+            'signing_key': str(signing_key_file(keys, aircraft_id))}
         plan.append(NodePlan(f'agent_{aircraft_id}', 'agent', {
             'id': aircraft_id, 'scenario_file': str(scenario.source),
             'config_dir': str(config_dir), 'mode': world_mode, 'agent_count': len(agents),
-            'wait_for_recorders': 1, **(agent_overrides or {})}, f'/{aircraft_id}'))
+            'wait_for_recorders': 1, **authentication, **(agent_overrides or {})},
+            f'/{aircraft_id}'))
     plan.append(NodePlan('world', 'world', {
         'scenario_file': str(scenario.source), 'config_dir': str(config_dir),
         'real_time_factor': rate, 'wait_for_subscribers': 1, 'mode': world_mode,
