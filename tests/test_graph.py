@@ -45,8 +45,9 @@ def engine_summary(name, **options):
 
 
 def comparable(summary):
-    """Return a summary without what the in-process engine cannot have: wall time, signatures."""
-    return {k: v for k, v in summary.items() if k not in ('wall_time', 'authentication')}
+    """Return a summary without what the engine cannot have: wall time, signatures, transport."""
+    return {k: v for k, v in summary.items()
+            if k not in ('wall_time', 'authentication', 'transport')}
 
 
 def messages(path, topics=None):
@@ -76,6 +77,7 @@ def test_graph_keeps_separation_and_equals_the_engine(graph_runs, name):
     assert summary['completed'] and summary['separation_kept'], summary
     assert summary['activations']
     assert comparable(summary) == comparable(engine_summary(name))
+    assert summary['transport'] == {'lost': 0}  # the transport itself lost nothing
     assert 'minimum distance between pairs' in result.stdout
 
 
@@ -216,15 +218,14 @@ def _alive(pid):
         return False
 
 
-def test_a_dying_agent_stops_the_run_cleanly(tmp_path, graph_env):
-    """Four agent processes; kill one mid-run: the run names it, exits 1, leaves no process.
+def kill_mid_run(tmp_path, env, marker, run_args=('four_aircraft', '--mode', 'realtime')):
+    """Start `fwca run`, SIGKILL its child process whose command line holds `marker` mid-flight.
 
-    The recording up to that moment is readable.
+    Returns (the run's exit code, its stderr, the pids of its children, the run's folder).
     """
     out = tmp_path / 'killed'
-    cli = subprocess.Popen(CLI + ['run', 'four_aircraft', '--mode', 'realtime', '--out',
-                                  str(out)], env=graph_env, stdout=subprocess.PIPE,
-                           stderr=subprocess.PIPE, text=True)
+    cli = subprocess.Popen(CLI + ['run', *run_args, '--out', str(out)], env=env,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     agents = []
     while len(agents) < 4 and time.monotonic() < deadline:
@@ -238,12 +239,21 @@ def test_a_dying_agent_stops_the_run_cleanly(tmp_path, graph_env):
             world_log.read_text() if world_log.exists() else ''):
         time.sleep(0.2)
     time.sleep(3.0)
-    victim = next(p for p in agents if "id:='C'" in _command_line(p))
+    victim = next(p for p in children if marker in _command_line(p))
     os.kill(victim, signal.SIGKILL)
     _, stderr = cli.communicate(timeout=60)
-    assert cli.returncode == 1
-    assert 'the agent_C process exited' in stderr
     time.sleep(0.5)
+    return cli.returncode, stderr, children, out
+
+
+def test_a_dying_agent_stops_the_run_cleanly(tmp_path, graph_env):
+    """Four agent processes; kill one mid-run: the run names it, exits 1, leaves no process.
+
+    The recording up to that moment is readable.
+    """
+    code, stderr, children, out = kill_mid_run(tmp_path, graph_env, "id:='C'")
+    assert code == 1
+    assert 'the agent_C process exited' in stderr
     assert not [p for p in children if _alive(p)]
     partial = summarise(out / 'run.mcap')
     assert partial['completed'] is False and 0.0 < partial['sim_time'] < 10.0

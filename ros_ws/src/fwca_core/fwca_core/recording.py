@@ -181,7 +181,9 @@ def summarise(path: str | Path) -> dict[str, Any]:
         wall_time=metadata.get('flight_wall_time', wall_time_span(path)),
         activations=activations, datalink=stats[-1] if stats else None,
         missed_deadlines=count_messages(path, lambda topic: topic.endswith(MISSED_SUFFIX)),
-        authentication=authentication)
+        authentication=authentication,
+        transport={'lost': sum(int(last_stats[t]['transport']['lost']) for t in last_stats)}
+        if any('transport' in counts for counts in last_stats.values()) else None)
 
 
 def count_messages(path: str | Path, wanted: Callable[[str], bool]) -> int:

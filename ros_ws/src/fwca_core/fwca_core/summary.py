@@ -65,13 +65,16 @@ def pairwise_minima(ids: Sequence[str], times: Floats, positions: Floats) -> lis
 def build_summary(scenario_name: str, safe_distance: float, ids: Sequence[str],
                   times: Floats, positions: Floats, *, duration: float, wall_time: float,
                   activations: Iterable[dict] = (), datalink: dict | None = None,
-                  missed_deadlines: int = 0, authentication: dict | None = None) -> dict:
+                  missed_deadlines: int = 0, authentication: dict | None = None,
+                  transport: dict | None = None) -> dict:
     """Return the summary.json document (docs/formats.md) of one run.
 
     wall_time: wall s the flight itself took; missed_deadlines: module deadlines missed in
     realtime mode (0 in lockstep and in the in-process engine); authentication: the datalink
     authentication's counts of a run through the graph (authentication.total_authentication),
-    None in-process (no wire, nothing signed): then the document has no such block.
+    None in-process (no wire, nothing signed): then the document has no such block; transport:
+    what the graph's transport itself lost ({'lost': datalink messages published that never
+    reached a receiver}), None in-process.
     """
     pairs = pairwise_minima(ids, times, positions)
     sim_time = float(times[-1]) if len(times) else 0.0
@@ -90,6 +93,8 @@ def build_summary(scenario_name: str, safe_distance: float, ids: Sequence[str],
     }
     if authentication is not None:
         document['authentication'] = authentication
+    if transport is not None:
+        document['transport'] = transport
     return document
 
 

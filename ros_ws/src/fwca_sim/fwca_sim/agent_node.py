@@ -113,6 +113,12 @@ class AgentNode(Node):
             'debug_liar', '', "test hook: the id of an aircraft whose agent lies, declaring "
             f"every trajectory {LIE_OFFSET_M:.0f} m north of what it flies ('': none)") == \
             self.aircraft_id
+        self.transport_wait_s = self._declare(
+            'transport_wait_s', 5.0, 'lockstep: wall s to wait for a datalink message the world '
+            'says was published before counting it lost by the transport', low=0.0)
+        self.debug_lose_every = self._declare(
+            'debug_transport_loss_every', 0, 'test hook: the transport loses every n-th datalink '
+            'message from another agent before this agent sees it (0: none)', low=0)
         keystore = self._declare('keystore', '', "the swarm's keystore.json ('': datalink "
                                  'authentication off: sign nothing, check nothing)')
         signing_key = self._declare('signing_key', '', "this aircraft's signing key file "
@@ -157,6 +163,10 @@ class AgentNode(Node):
         self.contiguous = {s.id: 0 for s in self.scenario.aircraft
                            if s.cooperative and s.id != self.aircraft_id}
         self.seen = {sender: set() for sender in self.contiguous}
+        self.transport_lost = 0  # messages the world says were sent that never arrived
+        self.debug_losses = 0  # what debug_transport_loss_every made the transport lose
+        self.books_closed = False
+        self._waiting = None  # (tick, wall s) since when lockstep waits for a tick's messages
         self.commands_sent = 0
         self.datalink_sent = 0
         self.finished = False
@@ -262,7 +272,16 @@ class AgentNode(Node):
 
     # ---- datalink in -------------------------------------------------------------------------
     def _on_datalink(self, raw):
+        if self.books_closed:
+            return  # the counts are published: nothing heard now can change them
         self.datalink_received += 1
+        if self.debug_lose_every and self.datalink_received % self.debug_lose_every == 0:
+            try:
+                if peek_datalink(raw)[1] != self.aircraft_id:
+                    self.debug_losses += 1
+                    return  # lost in the transport (test hook)
+            except MalformedMessageError:
+                pass
         try:
             stamp, sender, sequence, position = peek_datalink(raw)
         except MalformedMessageError as error:
@@ -279,12 +298,33 @@ class AgentNode(Node):
                 return
             if self.verifier.check(sender, sequence, key_id, signature, signed) is not None:
                 return
-        if sender in self.contiguous:
+        if sender in self.contiguous and sequence > self.contiguous[sender]:
             self.seen[sender].add(sequence)
-            while self.contiguous[sender] + 1 in self.seen[sender]:
-                self.contiguous[sender] += 1
-                self.seen[sender].discard(self.contiguous[sender])
+            self._advance(sender)
         self.unheard.append((stamp, sender, sequence, position, raw))
+
+    def _advance(self, sender):
+        """Move a sender's count of contiguous arrivals past every sequence number seen."""
+        while self.contiguous[sender] + 1 in self.seen[sender]:
+            self.contiguous[sender] += 1
+            self.seen[sender].discard(self.contiguous[sender])
+
+    def _count_lost(self, counts):
+        """Count every message of {sender: published} that has not arrived as lost.
+
+        The transport (RELIABLE, KEEP_ALL) should lose nothing; a gap in a sender's sequence
+        numbers that outlasts the wait is its loss, counted and no longer waited for.
+        """
+        for sender, count in counts.items():
+            if sender not in self.contiguous:
+                continue
+            while self.contiguous[sender] < count:
+                self.contiguous[sender] += 1
+                if self.contiguous[sender] in self.seen[sender]:
+                    self.seen[sender].discard(self.contiguous[sender])
+                else:
+                    self.transport_lost += 1
+            self._advance(sender)
 
     def _hear_due(self, now):
         """Pass every message heard so far whose sending tick this agent has reached."""
@@ -338,6 +378,7 @@ class AgentNode(Node):
                 self.contiguous.get(sender, 0) < count
                 for sender, count in self.final_counts.items() if sender != self.aircraft_id):
             executor.spin_once(timeout_sec=0.02)
+        self._count_lost(self.final_counts)
         if self.own_positions:
             self._hear_due(self.schedule.time(max(self.own_positions)))
         # The in-process engine hands over copies at every step up to the last one.
@@ -347,6 +388,7 @@ class AgentNode(Node):
             self.agent.receive(message)
         self._publish_deliveries(self.schedule.time(last_tick), delivered)
         self.publish_stats()
+        self.books_closed = True
 
     # ---- one tick ----------------------------------------------------------------------------
     def ready(self):
@@ -360,9 +402,14 @@ class AgentNode(Node):
         if int(tick.tick) not in self.own_states:
             return None
         if self.mode == 'lockstep':
-            for sender, count in zip(tick.agents, tick.datalink_published):
-                if sender != self.aircraft_id and self.contiguous.get(sender, 0) < count:
+            counts = dict(zip(tick.agents, tick.datalink_published))
+            if any(sender != self.aircraft_id and self.contiguous.get(sender, 0) < count
+                   for sender, count in counts.items()):
+                if self._waiting is None or self._waiting[0] != int(tick.tick):
+                    self._waiting = (int(tick.tick), time.monotonic())
+                if time.monotonic() - self._waiting[1] < self.transport_wait_s:
                     return None
+                self._count_lost(counts)
         return self.pending.pop(0)
 
     def process(self, msg):
@@ -489,6 +536,7 @@ class AgentNode(Node):
         counts = self.receiver.counts()
         counts['authentication'] = (self.verifier.counts() if self.verifier is not None
                                     else Verifier({}).counts(enabled=False))
+        counts['transport'] = {'lost': self.transport_lost}
         self.stats_pub.publish(String(data=json.dumps(counts)))
 
     def datalink_ready(self):
@@ -536,7 +584,9 @@ def run_agent(node, executor):
     node.get_logger().info(
         f'{node.ticks_processed} ticks, {node.tick_cpu:.3f} s CPU on them, '
         f'{time.process_time():.3f} s CPU in all; slowest tick {node.slowest[1]}: '
-        f'{node.slowest[0] * 1e3:.1f} ms ({node.slowest[2]})')
+        f'{node.slowest[0] * 1e3:.1f} ms ({node.slowest[2]}); the transport lost '
+        f'{node.transport_lost} datalink messages'
+        + (f' (the test hook made it lose {node.debug_losses})' if node.debug_lose_every else ''))
     spin_for(executor, FINAL_DRAIN_S)
 
 
