@@ -1,11 +1,14 @@
-"""Faults survived through the real graph: a killed world or recorder, a lossy transport."""
+"""Faults survived through the real graph: killed processes, restarts, a lossy transport."""
 
 import json
 import re
 
-from test_graph import _alive, fwca, kill_mid_run
+from mcap.reader import make_reader
+from test_graph import fwca, kill_mid_run
 
 from fwca_core.recording import summarise
+from fwca_sim.convert import peek_datalink_epoch
+from fwca_sim.faults import alive
 
 
 def test_a_killed_world_stops_every_process_and_leaves_a_readable_recording(tmp_path,
@@ -17,7 +20,7 @@ def test_a_killed_world_stops_every_process_and_leaves_a_readable_recording(tmp_
     code, stderr, children, out = kill_mid_run(tmp_path, graph_env, 'fwca_sim/world')
     assert code == 1
     assert 'the world process exited with code -9' in stderr
-    assert not [p for p in children if _alive(p)]
+    assert not [p for p in children if alive(p)]
     partial = summarise(out / 'run.mcap')
     assert partial['completed'] is False and 0.0 < partial['sim_time'] < 10.0
     assert (out / 'summary.json').exists()
@@ -28,7 +31,7 @@ def test_a_killed_recorder_fails_the_run_with_a_message_naming_it(tmp_path, grap
     code, stderr, children, _ = kill_mid_run(tmp_path, graph_env, 'fwca_sim/recorder')
     assert code == 1
     assert 'the recorder process exited with code -9' in stderr
-    assert not [p for p in children if _alive(p)]
+    assert not [p for p in children if alive(p)]
 
 
 def test_messages_the_transport_loses_are_detected_counted_and_not_waited_for(tmp_path,
@@ -52,3 +55,55 @@ def test_messages_the_transport_loses_are_detected_counted_and_not_waited_for(tm
         assert int(found.group(1)) == int(found.group(2)) > 0
         made += int(found.group(2))
     assert summary['transport'] == {'lost': made}
+
+
+def _datalink_epochs(path):
+    """Return {(sender, epoch): messages} of a recording's /datalink."""
+    counts = {}
+    with open(path, 'rb') as stream:
+        for _, _, message in make_reader(stream).iter_messages(topics=['/datalink']):
+            _, sender, epoch, _, _ = peek_datalink_epoch(message.data)
+            counts[(sender, epoch)] = counts.get((sender, epoch), 0) + 1
+    return counts
+
+
+def test_a_killed_agent_restarts_in_a_new_epoch_and_lockstep_completes(tmp_path, graph_env):
+    """Run --restart-agents, lockstep: SIGKILL agent C mid-run; it comes back in epoch 1.
+
+    The world waits for it (announcing the tick again), its aircraft holds its last command
+    meanwhile, its new messages (sequence from 1 again) are not taken for replays, and the run
+    completes with exit 0.
+    """
+    code, stderr, _, out = kill_mid_run(
+        tmp_path, graph_env, "id:='C'", ('four_aircraft', '--restart-agents', '--agent-param',
+                                         'debug_tick_delay=0.03'))
+    assert code == 0, stderr
+    assert 'the agent_C process exited with code -9; starting it again (epoch 1)' in stderr
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['completed']
+    epochs = _datalink_epochs(out / 'run.mcap')
+    assert epochs.get(('C', 0), 0) > 0 and epochs.get(('C', 1), 0) > 0, epochs
+    assert summary['authentication']['dropped'] == 0  # no new-epoch message taken for a replay
+    assert summary['transport'] == {'lost': 0}
+    processes = json.loads((out / 'processes.json').read_text())['cpu_seconds']
+    assert 'agent_C' in processes and 'agent_C.1' in processes
+
+
+def test_others_know_a_restarting_agent_by_surveillance_until_they_hear_it(tmp_path,
+                                                                           graph_env):
+    """Run --restart-agents, realtime: while C is down the others count it non-cooperative.
+
+    Its silence outlasts the maximum message age, so A, B and D take C as non-cooperative
+    (surveillance alone) and as cooperative again once C's new process is heard.
+    """
+    code, stderr, _, out = kill_mid_run(tmp_path, graph_env, "id:='C'",
+                                        ('four_aircraft', '--mode', 'realtime',
+                                         '--restart-agents'))
+    assert code == 0, stderr
+    for agent in 'ABD':
+        log = (out / f'agent_{agent}.log').read_text()
+        silent = re.search(r'C is silent: non-cooperative from t = ([0-9.]+) s', log)
+        heard = re.search(r'C is heard again: cooperative from t = ([0-9.]+) s', log)
+        assert silent and heard, log[-800:]
+        assert float(silent.group(1)) < float(heard.group(1))
+        assert 'C restarted: its epoch 1 begins' in log

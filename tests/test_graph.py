@@ -5,7 +5,6 @@ Judged on what the processes recorded: the MCAP file, read without ROS.
 
 import json
 import os
-from pathlib import Path
 import signal
 import subprocess
 import sys
@@ -19,6 +18,7 @@ from fwca_core.engine import Engine
 from fwca_core.paths import config_dir, scenarios_dir
 from fwca_core.recording import summarise
 from fwca_core.scenario import load_scenario
+from fwca_sim import faults
 from test_world import baseline_minima, PAPER_SCENARIOS
 
 CLI = [sys.executable, '-m', 'fwca_sim.cli']
@@ -199,51 +199,12 @@ def test_bad_scenario_exits_2_before_any_process_starts(tmp_path, graph_env):
     assert result.returncode == 2 and '--loss' in result.stderr and not out.exists()
 
 
-def _children(pid):
-    path = Path(f'/proc/{pid}/task/{pid}/children')
-    return [int(p) for p in path.read_text().split()] if path.exists() else []
-
-
-def _command_line(pid):
-    try:
-        return Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ').decode()
-    except OSError:
-        return ''
-
-
-def _alive(pid):
-    try:
-        return 'zombie' not in Path(f'/proc/{pid}/status').read_text()
-    except OSError:
-        return False
-
-
 def kill_mid_run(tmp_path, env, marker, run_args=('four_aircraft', '--mode', 'realtime')):
     """Start `fwca run`, SIGKILL its child process whose command line holds `marker` mid-flight.
 
     Returns (the run's exit code, its stderr, the pids of its children, the run's folder).
     """
-    out = tmp_path / 'killed'
-    cli = subprocess.Popen(CLI + ['run', *run_args, '--out', str(out)], env=env,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    agents = []
-    while len(agents) < 4 and time.monotonic() < deadline:
-        time.sleep(0.2)
-        agents = [p for p in _children(cli.pid) if 'fwca_sim/agent' in _command_line(p)]
-    assert len(agents) == 4, 'four agent processes should run'
-    children = _children(cli.pid)
-    # wait until the world is flying (its log says so), then a few seconds more
-    world_log = out / 'world.log'
-    while time.monotonic() < deadline and 'flying' not in (
-            world_log.read_text() if world_log.exists() else ''):
-        time.sleep(0.2)
-    time.sleep(3.0)
-    victim = next(p for p in children if marker in _command_line(p))
-    os.kill(victim, signal.SIGKILL)
-    _, stderr = cli.communicate(timeout=60)
-    time.sleep(0.5)
-    return cli.returncode, stderr, children, out
+    return faults.kill_mid_run(CLI, run_args, tmp_path / 'killed', marker, env)
 
 
 def test_a_dying_agent_stops_the_run_cleanly(tmp_path, graph_env):
@@ -254,7 +215,7 @@ def test_a_dying_agent_stops_the_run_cleanly(tmp_path, graph_env):
     code, stderr, children, out = kill_mid_run(tmp_path, graph_env, "id:='C'")
     assert code == 1
     assert 'the agent_C process exited' in stderr
-    assert not [p for p in children if _alive(p)]
+    assert not [p for p in children if faults.alive(p)]
     partial = summarise(out / 'run.mcap')
     assert partial['completed'] is False and 0.0 < partial['sim_time'] < 10.0
 
@@ -455,14 +416,14 @@ def test_ctrl_c_stops_every_process(tmp_path, graph_env):
     while time.monotonic() < deadline and 'flying' not in (
             world_log.read_text() if world_log.exists() else ''):
         time.sleep(0.2)
-    children = _children(cli.pid)
+    children = faults.children_of(cli.pid)
     time.sleep(1.0)
     os.killpg(cli.pid, signal.SIGINT)
     _, stderr = cli.communicate(timeout=60)
     assert cli.returncode == 130
     assert 'interrupted; every process stopped' in stderr
     time.sleep(0.5)
-    assert children and not [p for p in children if _alive(p)]
+    assert children and not [p for p in children if faults.alive(p)]
 
 
 def test_an_exported_campaign_encounter_flies_through_the_graph_to_its_row(tmp_path,

@@ -29,3 +29,6 @@ float64 load_factor
 bool hold_load_factor
 # maneuver style id (e.g. roll_pull_+90), for the record
 string maneuver
+# the epoch of the agent process that sent it (0, one more at each restart); the world drops a
+# command from an epoch older than the agent's latest
+uint32 epoch

@@ -8,8 +8,11 @@
 std_msgs/Header header
 # sender's aircraft id
 string sender
-# sender's message counter, increasing by 1 per message from 1
+# sender's message counter, increasing by 1 per message from 1 in each epoch
 uint64 sequence
+# the sender's epoch: 0 for its agent's first process, one more at each restart
+# (run --restart-agents); (epoch, sequence) orders its messages, sequence restarting at 1
+uint32 epoch
 # sender's position (m) and velocity (m/s) in map (ENU) at header.stamp
 geometry_msgs/Point position
 geometry_msgs/Vector3 velocity

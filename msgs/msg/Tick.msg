@@ -13,6 +13,8 @@ uint64 tick
 # (lockstep: every agent works on the same messages, whatever the machine's load)
 string[] agents
 uint64[] datalink_published
+# the epoch of each agent's process that the count above is of (0, one more at each restart)
+uint32[] epochs
 # aircraft ids, scenario order; the arrays below follow it
 string[] ids
 # positions (x, y, z) m and velocities (x, y, z) m/s in map (ENU), 3 per aircraft

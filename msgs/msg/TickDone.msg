@@ -8,3 +8,5 @@ uint64 tick
 uint64 commands_sent
 # how many messages it has published on /datalink so far
 uint64 datalink_sent
+# the agent process's epoch (0, one more at each restart); the counts above are of this epoch
+uint32 epoch

@@ -37,6 +37,7 @@ KEY_ID_BYTES = 8
 SIGNATURE_BYTES = 64
 UNSIGNED_KEY_ID = bytes(KEY_ID_BYTES)
 VERDICTS = ('forged', 'tampered', 'replayed', 'unsigned')  # the drop reasons, in summary order
+EPOCH_SHIFT = 32  # a message's order: epoch << EPOCH_SHIFT, plus its sequence number
 
 
 def key_id_of(public_key: bytes) -> bytes:
@@ -181,6 +182,9 @@ class Verifier:
               signed_bytes: bytes) -> str | None:
         """Return None if the message is the sender's and new, else its VERDICTS reason.
 
+        `sequence` orders the sender's messages: its epoch times 2**32 plus its sequence
+        number, so a message of an older epoch (a process since restarted) is a replay too.
+
         A drop is counted; a message that passes is counted as verified and its sequence
         number remembered (so a copy of it later is 'replayed').
         """
@@ -189,9 +193,12 @@ class Verifier:
             self.drops[verdict] += 1
             return verdict
         self.verified += 1
+        floor = self._floor.get(sender, 0)
+        if sequence >> EPOCH_SHIFT > floor >> EPOCH_SHIFT:  # a restarted sender: a new epoch
+            floor = sequence >> EPOCH_SHIFT << EPOCH_SHIFT
+            self._seen[sender] = set()
         seen = self._seen.setdefault(sender, set())
         seen.add(sequence)
-        floor = self._floor.get(sender, 0)
         while floor + 1 in seen:  # keep the memory small: a floor and the few above it
             floor += 1
             seen.discard(floor)

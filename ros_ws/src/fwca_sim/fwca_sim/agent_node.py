@@ -67,8 +67,10 @@ from .convert import (
     datalink_message,
     datalink_signature,
     MalformedMessageError,
+    ordinal,
     own_state_of,
     peek_datalink,
+    peek_datalink_epoch,
     picture_of,
     sign_datalink,
     stamp_of,
@@ -119,6 +121,14 @@ class AgentNode(Node):
         self.debug_lose_every = self._declare(
             'debug_transport_loss_every', 0, 'test hook: the transport loses every n-th datalink '
             'message from another agent before this agent sees it (0: none)', low=0)
+        self.epoch = self._declare(
+            'epoch', 0, "this agent process's epoch: 0 at the start, one more at each restart "
+            '(run --restart-agents); its datalink messages are ordered by (epoch, sequence)',
+            low=0)
+        self.silence_counts = self._declare(
+            'silent_as_non_cooperative', False, 'count a cooperative aircraft none of whose '
+            'datalink messages arrived for the maximum message age as non-cooperative, until '
+            'it is heard again (run --restart-agents sets it)')
         keystore = self._declare('keystore', '', "the swarm's keystore.json ('': datalink "
                                  'authentication off: sign nothing, check nothing)')
         signing_key = self._declare('signing_key', '', "this aircraft's signing key file "
@@ -163,6 +173,10 @@ class AgentNode(Node):
         self.contiguous = {s.id: 0 for s in self.scenario.aircraft
                            if s.cooperative and s.id != self.aircraft_id}
         self.seen = {sender: set() for sender in self.contiguous}
+        self.epoch_of = dict.fromkeys(self.contiguous, 0)  # the latest epoch heard, per sender
+        self.last_heard = {}  # sender -> simulated s of the last message accepted from it
+        self.silent = set()  # senders counted as non-cooperative while they are silent
+        self.last_tick = -1  # the last tick worked on (a re-announced tick is not redone)
         self.transport_lost = 0  # messages the world says were sent that never arrived
         self.debug_losses = 0  # what debug_transport_loss_every made the transport lose
         self.books_closed = False
@@ -171,6 +185,7 @@ class AgentNode(Node):
         self.datalink_sent = 0
         self.finished = False
         self.final_counts = {}
+        self.final_epochs = {}
         self.dropped_so_far = {}
         self.clock_offset = None  # realtime: wall time minus simulated time, s
         self.deliveries = []
@@ -283,12 +298,13 @@ class AgentNode(Node):
             except MalformedMessageError:
                 pass
         try:
-            stamp, sender, sequence, position = peek_datalink(raw)
+            stamp, sender, epoch, number, position = peek_datalink_epoch(raw)
         except MalformedMessageError as error:
             self.receiver.reject('oversized' if str(error) == 'oversized' else 'malformed')
             return
         if sender == self.aircraft_id:
             return  # DDS hands a node its own messages too
+        sequence = ordinal(epoch, number)
         if self.verifier is not None and sender in self.contiguous:
             # Before the lockstep accounting: a forged sequence number must not count as heard.
             try:
@@ -298,10 +314,29 @@ class AgentNode(Node):
                 return
             if self.verifier.check(sender, sequence, key_id, signature, signed) is not None:
                 return
-        if sender in self.contiguous and sequence > self.contiguous[sender]:
-            self.seen[sender].add(sequence)
-            self._advance(sender)
+        if sender in self.contiguous:
+            if epoch < self.epoch_of[sender]:
+                self.receiver.reject('out_of_order')  # from a process since restarted
+                return
+            if epoch > self.epoch_of[sender]:
+                self._new_epoch(sender, epoch)
+            if number > self.contiguous[sender]:
+                self.seen[sender].add(number)
+                self._advance(sender)
         self.unheard.append((stamp, sender, sequence, position, raw))
+
+    def _new_epoch(self, sender, epoch):
+        """Start counting a restarted sender's messages afresh: its sequence restarts at 1."""
+        self.get_logger().info(f'{sender} restarted: its epoch {epoch} begins')
+        self.epoch_of[sender] = epoch
+        self.contiguous[sender] = 0
+        self.seen[sender] = set()
+
+    def _arrived(self, sender, epoch, count):
+        """Return whether messages 1..count of a sender's `epoch` have all arrived."""
+        if epoch < self.epoch_of.get(sender, 0):
+            return True  # that process is gone: nothing more of it will come
+        return epoch == self.epoch_of.get(sender, 0) and self.contiguous[sender] >= count
 
     def _advance(self, sender):
         """Move a sender's count of contiguous arrivals past every sequence number seen."""
@@ -309,20 +344,24 @@ class AgentNode(Node):
             self.contiguous[sender] += 1
             self.seen[sender].discard(self.contiguous[sender])
 
-    def _count_lost(self, counts):
-        """Count every message of {sender: published} that has not arrived as lost.
+    def _count_lost(self, counts, epochs, lost=True):
+        """Count every message of {sender: published} (of {sender: epoch}) not arrived as lost.
 
         The transport (RELIABLE, KEEP_ALL) should lose nothing; a gap in a sender's sequence
-        numbers that outlasts the wait is its loss, counted and no longer waited for.
+        numbers that outlasts the wait is its loss, counted and no longer waited for. With
+        lost=False they are only no longer waited for: a restarted agent cannot hear what was
+        sent before it started.
         """
         for sender, count in counts.items():
-            if sender not in self.contiguous:
+            if sender not in self.contiguous or epochs.get(sender, 0) < self.epoch_of[sender]:
                 continue
+            if epochs.get(sender, 0) > self.epoch_of[sender]:
+                self._new_epoch(sender, epochs[sender])
             while self.contiguous[sender] < count:
                 self.contiguous[sender] += 1
                 if self.contiguous[sender] in self.seen[sender]:
                     self.seen[sender].discard(self.contiguous[sender])
-                else:
+                elif lost:
                     self.transport_lost += 1
             self._advance(sender)
 
@@ -365,6 +404,7 @@ class AgentNode(Node):
             return
         if status.get('event') == 'finished':
             self.final_counts = status.get('datalink_published', {})
+            self.final_epochs = status.get('datalink_epochs', {})
             self.finished = True
 
     def close_books(self, executor, timeout=5.0):
@@ -374,11 +414,11 @@ class AgentNode(Node):
         sent, so it is counted here too, once everything the world says was sent has arrived.
         """
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline and any(
-                self.contiguous.get(sender, 0) < count
-                for sender, count in self.final_counts.items() if sender != self.aircraft_id):
+        while time.monotonic() < deadline and not all(
+                self._arrived(sender, self.final_epochs.get(sender, 0), count)
+                for sender, count in self.final_counts.items() if sender in self.contiguous):
             executor.spin_once(timeout_sec=0.02)
-        self._count_lost(self.final_counts)
+        self._count_lost(self.final_counts, self.final_epochs)
         if self.own_positions:
             self._hear_due(self.schedule.time(max(self.own_positions)))
         # The in-process engine hands over copies at every step up to the last one.
@@ -396,20 +436,25 @@ class AgentNode(Node):
 
         Its own aircraft's state for that instant, and (lockstep) everything sent before it.
         """
+        while self.pending and int(self.pending[0].tick) <= self.last_tick:
+            self.pending.pop(0)  # the world announced it again (it waited for a restart)
         if not self.pending:
             return None
         tick = self.pending[0]
         if int(tick.tick) not in self.own_states:
             return None
+        counts = dict(zip(tick.agents, tick.datalink_published))
+        epochs = dict(zip(tick.agents, tick.epochs))
+        if self.epoch > 0 and self.ticks_processed == 0:
+            self._count_lost(counts, epochs, lost=False)
         if self.mode == 'lockstep':
-            counts = dict(zip(tick.agents, tick.datalink_published))
-            if any(sender != self.aircraft_id and self.contiguous.get(sender, 0) < count
-                   for sender, count in counts.items()):
+            if not all(self._arrived(sender, epochs.get(sender, 0), count)
+                       for sender, count in counts.items() if sender in self.contiguous):
                 if self._waiting is None or self._waiting[0] != int(tick.tick):
                     self._waiting = (int(tick.tick), time.monotonic())
                 if time.monotonic() - self._waiting[1] < self.transport_wait_s:
                     return None
-                self._count_lost(counts)
+                self._count_lost(counts, epochs)
         return self.pending.pop(0)
 
     def process(self, msg):
@@ -430,6 +475,7 @@ class AgentNode(Node):
         if self.debug_tick_delay > 0.0:
             time.sleep(self.debug_tick_delay)
         tick = int(msg.tick)
+        self.last_tick = tick
         now = self.schedule.time(tick)
         if self.clock_offset is None or started - now < self.clock_offset:
             self.clock_offset = started - now
@@ -458,7 +504,7 @@ class AgentNode(Node):
         if self.mode == 'lockstep':
             self.done_pub.publish(TickDone(id=self.aircraft_id, tick=tick,
                                            commands_sent=self.commands_sent,
-                                           datalink_sent=self.datalink_sent))
+                                           datalink_sent=self.datalink_sent, epoch=self.epoch))
         else:
             self._check_deadlines(tick, now, due, self._stamp)
 
@@ -471,16 +517,40 @@ class AgentNode(Node):
         delivered = self.receiver.deliver(tick)
         for message in delivered:
             self.agent.receive(message)
+            self.last_heard[message.sender] = now
         self._publish_deliveries(now, delivered)
         self._marks.append(('datalink in', time.monotonic()))
 
     def observe(self, tick):
         """Return the Tick's surveillance Picture and this aircraft's own state."""
-        return picture_of(self._tick_msg, self.schedule.time(tick)), [self._own]
+        picture = picture_of(self._tick_msg, self.schedule.time(tick))
+        if self.silence_counts:
+            self._count_silent_as_non_cooperative(picture)
+        return picture, [self._own]
+
+    def _count_silent_as_non_cooperative(self, picture):
+        """Mark the cooperative aircraft not heard for the maximum age as non-cooperative.
+
+        A restarted agent's aircraft is silent until its new process speaks: meanwhile the
+        others know it by surveillance alone, and take it as cooperative again once heard.
+        """
+        age = self.algorithm.message_max_age_s
+        for k, other in enumerate(picture.ids):
+            if other == self.aircraft_id or not picture.cooperative[k]:
+                continue
+            silent = picture.time - self.last_heard.get(other, 0.0) > age
+            if silent:
+                picture.cooperative[k] = False
+            if silent != (other in self.silent):
+                self.get_logger().info(
+                    f'{other} is silent: non-cooperative from t = {picture.time:.2f} s'
+                    if silent else f'{other} is heard again: cooperative from t = '
+                    f'{picture.time:.2f} s')
+                (self.silent.add if silent else self.silent.discard)(other)
 
     def command(self, aircraft_id, command):
         """Publish a command for the own aircraft."""
-        self.command_pub.publish(command_message(aircraft_id, command, self._stamp))
+        self.command_pub.publish(command_message(aircraft_id, command, self._stamp, self.epoch))
         self.commands_sent += 1
         self._marks.append(('commands', time.monotonic()))
 
@@ -489,7 +559,7 @@ class AgentNode(Node):
         for _, message in outgoing:
             if self.lies:
                 message = declared_elsewhere(message, np.array([0.0, LIE_OFFSET_M, 0.0]))
-            raw = serialize_message(datalink_message(message, self._stamp))
+            raw = serialize_message(datalink_message(message, self._stamp, self.epoch))
             self.datalink_pub.publish(raw if self.signer is None else
                                       sign_datalink(raw, self.signer))
             self.datalink_sent += 1

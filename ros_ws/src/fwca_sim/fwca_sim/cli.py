@@ -25,6 +25,8 @@ DEFAULT_SCENARIO = 'eight_aircraft'
 # keeps up with on 2 cores.
 FAST_REAL_TIME_FACTOR = 4.0
 EXIT_BAD_INPUT = 2
+REANNOUNCE_S = 1.0  # run --restart-agents: lockstep announces a tick again after this wall time
+MAX_RESTARTS = 8  # run --restart-agents: restarts in one run, whichever agents they are of
 
 
 def resolve_scenario(text):
@@ -110,8 +112,12 @@ def command_run(options):
         'loss': -1.0 if options.loss is None else options.loss,
         **({'strategy': options.strategy} if options.strategy else {}),
         **_agent_params(options)}
+    if options.restart_agents:
+        overrides['silent_as_non_cooperative'] = True
     plan = launcher.graph_plan(scenario, config_dir(), agents, world_mode, rate, mcap_path,
                                metadata, overrides, keys)
+    if options.restart_agents:
+        plan[-1].parameters['reannounce_s'] = REANNOUNCE_S
     if options.foxglove is not None:
         plan[0].parameters['foxglove_port'] = options.foxglove  # the recorder serves it
         print(f'fwca: Foxglove live view: open ws://127.0.0.1:{options.foxglove or "<port>"} '
@@ -119,9 +125,16 @@ def command_run(options):
     processes = [launcher.Process(node.name, node.executable, node.parameters, out, env,
                                   namespace=node.namespace) for node in plan]
     world = processes[-1]
+    restarted = []  # agent processes that died and were started again (their CPU counts too)
     monitor = Monitor(env.get('ROS_DOMAIN_ID')).start()
     try:
-        died = launcher.wait_any(processes, lambda: world.poll() is not None)
+        while True:
+            died = launcher.wait_any(processes, lambda: world.poll() is not None)
+            if not (options.restart_agents and died is not None and world.poll() is None
+                    and died.executable == 'agent' and len(restarted) < MAX_RESTARTS):
+                break
+            restarted.append(died)
+            processes[processes.index(died)] = _restart(died, len(restarted), out, env)
         if died is not None and died.poll() != 0 or world.poll() != 0:
             culprit = died if died is not None and died.poll() != 0 else world
             print(f'fwca: the {culprit.name} process exited with code {culprit.poll()}; '
@@ -142,12 +155,25 @@ def command_run(options):
             scratch.cleanup()  # the run's own signing keys are used once, then gone
     summary = _summarise(mcap_path, out)
     wall = time.monotonic() - wall_start
-    _report_processes(processes, summary, out, wall)
+    _report_processes(restarted + processes, summary, out, wall)
     # One wall time per meaning: the flight's (summary.json), and the command's with start-up.
     print(f'fwca: {summary["sim_time"]} s simulated; the flight took {summary["wall_time"]:.2f} s '
           f'of wall time (summary.json wall_time), the whole command {wall:.1f} s with start-up '
           f'and shutdown; recording {mcap_path}')
     return 0
+
+
+def _restart(died, epoch, out, env):
+    """Start a dead agent's process again, in the next epoch (run --restart-agents)."""
+    from . import launcher
+    print(f'fwca: the {died.name} process exited with code {died.poll()}; starting it again '
+          f'(epoch {epoch}); its aircraft holds its last command meanwhile', file=sys.stderr,
+          flush=True)
+    died.stop()
+    base = died.name.split('.')[0]
+    return launcher.Process(f'{base}.{epoch}', died.executable,
+                            {**died.parameters, 'epoch': epoch}, out, env,
+                            namespace=died.namespace)
 
 
 def _datalink_keys(options, agents):
@@ -527,6 +553,10 @@ def build_parser():
                      'DIR/run.mcap.foxglove)')
     run.add_argument('--domain-id', type=int, default=None,
                      help="ROS_DOMAIN_ID for the run (default: the environment's)")
+    run.add_argument('--restart-agents', action='store_true',
+                     help='start an agent process that dies again, in a new epoch (its aircraft '
+                     'holds its last command meanwhile, the others know it by surveillance '
+                     'until they hear it again); default: a dying process stops the run')
     run.add_argument('--no-auth', action='store_true',
                      help='datalink authentication off: agents sign nothing and believe any '
                      'well-formed message (default: on, with a fresh key per agent)')

@@ -10,7 +10,7 @@ from builtin_interfaces.msg import Time
 from fwca_msgs.msg import AircraftCommand, DatalinkMessage, Tick
 import numpy as np
 
-from fwca_core.authentication import KEY_ID_BYTES, SIGNATURE_BYTES
+from fwca_core.authentication import EPOCH_SHIFT, KEY_ID_BYTES, SIGNATURE_BYTES
 from fwca_core.belief import TrajectoryMessage
 from fwca_core.cdr import seconds_of, split_stamp
 from fwca_core.flight import AutopilotCommand
@@ -30,11 +30,12 @@ class MalformedMessageError(ValueError):
 
 
 # ---- commands -------------------------------------------------------------------------------
-def command_message(aircraft_id, command, stamp):
-    """Return the AircraftCommand of an AutopilotCommand."""
+def command_message(aircraft_id, command, stamp, epoch=0):
+    """Return the AircraftCommand of an AutopilotCommand sent by a process of `epoch`."""
     msg = AircraftCommand()
     msg.header.stamp = stamp
     msg.id = aircraft_id
+    msg.epoch = int(epoch)
     if command.mode == 'hold':
         msg.mode = AircraftCommand.MODE_HOLD
         msg.heading = float(command.heading)
@@ -67,13 +68,14 @@ def autopilot_command(msg):
 
 
 # ---- datalink -------------------------------------------------------------------------------
-def datalink_message(message, stamp):
-    """Return the DatalinkMessage of a core TrajectoryMessage."""
+def datalink_message(message, stamp, epoch=0):
+    """Return the DatalinkMessage of a core TrajectoryMessage sent by a process of `epoch`."""
     msg = DatalinkMessage()
     msg.header.stamp = stamp
     msg.header.frame_id = 'map'
     msg.sender = message.sender
     msg.sequence = int(message.sequence)
+    msg.epoch = int(epoch)
     msg.position.x, msg.position.y, msg.position.z = map(float, message.position)
     msg.velocity.x, msg.velocity.y, msg.velocity.z = map(float, message.velocity)
     msg.wing_span = float(message.wing_span)
@@ -99,7 +101,7 @@ def _string(data, offset):
 
 
 def _peek(raw):
-    """Return (stamp s, sender, sequence, position (3,), offset of key_id in raw)."""
+    """Return (stamp s, sender, epoch, sequence, position (3,), offset of key_id in raw)."""
     if len(raw) > MAX_DATALINK_BYTES:
         raise MalformedMessageError('oversized')
     data = memoryview(raw)[4:]
@@ -108,13 +110,13 @@ def _peek(raw):
         _, offset = _string(data, 8)  # frame_id
         sender, offset = _string(data, offset)
         offset += -offset % 8
-        (sequence,) = struct.unpack_from('<Q', data, offset)
-        position = struct.unpack_from('<3d', data, offset + 8)
+        (sequence, epoch) = struct.unpack_from('<QI', data, offset)
+        position = struct.unpack_from('<3d', data, offset + 16)  # after 4 bytes of padding
     except (struct.error, UnicodeDecodeError) as error:
         raise MalformedMessageError(str(error)) from None
-    # key_id follows sequence (8 bytes), position, velocity (24 each) and wing_span (8)
-    key_id_at = 4 + offset + 64
-    return seconds_of(sec, nanosec), sender, sequence, np.array(position), key_id_at
+    # key_id follows sequence and epoch (16 bytes), position, velocity (24 each), wing_span (8)
+    key_id_at = 4 + offset + 72
+    return seconds_of(sec, nanosec), sender, epoch, sequence, np.array(position), key_id_at
 
 
 def peek_datalink(raw):
@@ -123,12 +125,23 @@ def peek_datalink(raw):
     Costs a few struct reads, so a receiver can drop what is out of range, unknown or bad
     without decoding the trajectories. Offsets count from after the 4-byte encapsulation.
     """
-    return _peek(raw)[:4]
+    stamp, sender, _, sequence, position, _ = _peek(raw)
+    return stamp, sender, sequence, position
+
+
+def peek_datalink_epoch(raw):
+    """Read (stamp s, sender, epoch, sequence, position (3,)), as peek_datalink does."""
+    return _peek(raw)[:5]
+
+
+def ordinal(epoch, sequence):
+    """Return the one number that orders a sender's messages: by epoch, then sequence."""
+    return (int(epoch) << EPOCH_SHIFT) + int(sequence)
 
 
 def _signature_span(raw):
     """Return the offsets (key id, signature, end of signature) in a message's bytes."""
-    key_id_at = _peek(raw)[4]
+    key_id_at = _peek(raw)[5]
     signature_at = key_id_at + KEY_ID_BYTES
     end = signature_at + SIGNATURE_BYTES
     if end > len(raw):
@@ -182,7 +195,7 @@ def trajectory_message(msg, maneuver_ids, points):
         raise MalformedMessageError('bad tag, active maneuver or span')
     stamp = seconds_of(msg.header.stamp.sec, msg.header.stamp.nanosec)
     return TrajectoryMessage(
-        msg.sender, int(msg.sequence), stamp, tuple(msg.maneuvers),
+        msg.sender, ordinal(msg.epoch, msg.sequence), stamp, tuple(msg.maneuvers),
         positions.reshape(count, points, 3), msg.tag, msg.active, float(msg.wing_span),
         np.array(vectors[0:3]), np.array(vectors[3:6]), current.reshape(points, 3),
         recovery.reshape(points, 3) if recovery.size else None, msg.intent_format,
@@ -190,10 +203,11 @@ def trajectory_message(msg, maneuver_ids, points):
 
 
 # ---- the tick -------------------------------------------------------------------------------
-def tick_message(tick, stamp, datalink_published, world, truth):
+def tick_message(tick, stamp, datalink_published, world, truth, epochs=None):
     """Return the Tick announcing one instant: the surveillance picture of every aircraft.
 
     :param datalink_published: {agent id: messages it has published on the datalink}
+    :param epochs: {agent id: the epoch of its process those counts are of}; None: all 0
     """
     msg = Tick()
     msg.header.stamp = stamp
@@ -201,6 +215,7 @@ def tick_message(tick, stamp, datalink_published, world, truth):
     msg.tick = int(tick)
     msg.agents = list(datalink_published)
     msg.datalink_published = [int(n) for n in datalink_published.values()]
+    msg.epochs = [int((epochs or {}).get(a, 0)) for a in datalink_published]
     msg.ids = list(world.ids)
     msg.positions = truth.position.ravel().tolist()
     msg.velocities = truth.velocity.ravel().tolist()

@@ -102,6 +102,7 @@ class Process:
 
     def __init__(self, name, executable, parameters, log_dir, env=None, namespace=None):
         self.name = name
+        self.executable, self.parameters, self.namespace = executable, parameters, namespace
         command = [str(executables_dir() / executable)] + ros_args(parameters)
         if namespace:
             command += ['-r', f'__ns:={namespace}']

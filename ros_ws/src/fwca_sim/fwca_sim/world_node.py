@@ -69,6 +69,9 @@ class WorldNode(Node):
                                   'lockstep (wait for agents), realtime, or unpaced (no agents)')
         self.agent_ids = [a for a in self._declare('agents', [''], 'ids of the agent nodes')
                           if a]
+        self.reannounce_s = self._declare(
+            'reannounce_s', 0.0, 'lockstep: announce a tick again after this many wall s '
+            'without every answer, for an agent that restarted (0: never)')
         self.wait_timeout = self._declare('lockstep_timeout', 60.0,
                                           'wall s to wait for an agent before giving up')
         self.scenario = load_scenario(self.scenario_file, config)
@@ -97,7 +100,9 @@ class WorldNode(Node):
         self.truth_pubs, self.state_pubs = [], []
         self.commands_received = {}
         self.commands_dropped = 0
-        self.done = {}  # agent id -> (tick, commands_sent, datalink_sent) of its last TickDone
+        # agent id -> (tick, commands_sent, datalink_sent, epoch) of its latest process's last
+        # TickDone; commands are counted per (agent id, epoch)
+        self.done = {}
         for aircraft_id in self.world.ids:
             self.truth_pubs.append(self._publisher(Odometry, topics.TRUTH, aircraft_id))
             self.state_pubs.append(self._publisher(AircraftState, topics.STATE, aircraft_id))
@@ -121,36 +126,51 @@ class WorldNode(Node):
         try:
             if msg.id != aircraft_id:
                 raise ValueError(f'addressed to {msg.id!r}')
+            if aircraft_id in self.done and msg.epoch < self.done[aircraft_id][3]:
+                raise ValueError(f'from epoch {msg.epoch}, a process since restarted')
             command = autopilot_command(msg)
         except ValueError as error:
             self.commands_dropped += 1
             self.get_logger().warning(f'dropped a command for {aircraft_id}: {error}')
             return
-        self.commands_received[aircraft_id] = self.commands_received.get(aircraft_id, 0) + 1
+        key = (aircraft_id, int(msg.epoch))
+        self.commands_received[key] = self.commands_received.get(key, 0) + 1
         self.world.apply_command(aircraft_id, command)
 
     def _on_done(self, msg):
-        self.done[msg.id] = (int(msg.tick), int(msg.commands_sent), int(msg.datalink_sent))
+        known = self.done.get(msg.id)
+        epoch = int(msg.epoch)
+        if known is not None and epoch < known[3]:
+            return  # from a process since restarted
+        if known is not None and epoch > known[3]:
+            self.get_logger().info(f'agent {msg.id} is back: epoch {epoch}, at tick {msg.tick}')
+        self.done[msg.id] = (int(msg.tick), int(msg.commands_sent), int(msg.datalink_sent),
+                             epoch)
 
     def all_done(self, tick):
         """Return whether every agent finished `tick` and its commands have arrived."""
         for agent_id in self.agent_ids:
             answer = self.done.get(agent_id)
             if answer is None or answer[0] < tick or \
-                    self.commands_received.get(agent_id, 0) < answer[1]:
+                    self.commands_received.get((agent_id, answer[3]), 0) < answer[1]:
                 return False
         return True
 
     def datalink_published(self):
-        """Return {agent id: datalink messages it has reported publishing}."""
+        """Return {agent id: datalink messages its latest process has reported publishing}."""
         return {a: self.done[a][2] if a in self.done else 0 for a in self.agent_ids}
+
+    def datalink_epochs(self):
+        """Return {agent id: the epoch of its latest process} (0 until it restarts)."""
+        return {a: self.done[a][3] if a in self.done else 0 for a in self.agent_ids}
 
     def publish_tick(self):
         """Announce the present instant to the agents: each one's own state, then the Tick."""
         truth = self.world.truth()
         self.publish_states(truth, self.agent_rows)
         self.tick_pub.publish(tick_message(self.world.steps_taken, stamp_of(truth.time),
-                                           self.datalink_published(), self.world, truth))
+                                           self.datalink_published(), self.world, truth,
+                                           self.datalink_epochs()))
 
     def publishers_ready(self):
         """Return whether every recorded topic has the subscribers it should wait for."""
@@ -276,9 +296,14 @@ def run_world(node, executor):
         if node.agent_ids and node.schedule.due(tick):
             node.publish_tick()
             if node.mode == 'lockstep':
-                waited_since = time.monotonic()
+                waited_since = announced = time.monotonic()
                 while not node.all_done(tick):
                     executor.spin_once(timeout_sec=0.01)
+                    if node.reannounce_s > 0.0 and \
+                            time.monotonic() - announced > node.reannounce_s:
+                        # an agent restarting (run --restart-agents) missed the announcement
+                        node.publish_tick()
+                        announced = time.monotonic()
                     if time.monotonic() - waited_since > node.wait_timeout:
                         missing = [a for a in node.agent_ids if not node.done.get(a) or
                                    node.done[a][0] < tick]
@@ -293,7 +318,8 @@ def run_world(node, executor):
         'wall_time': round(time.monotonic() - wall_start, 3),
         'commands_dropped': node.commands_dropped,
         # what every agent must have heard before it closes its books
-        'datalink_published': node.datalink_published()}))
+        'datalink_published': node.datalink_published(),
+        'datalink_epochs': node.datalink_epochs()}))
     spin_for(executor, FINAL_DRAIN_S)
 
 
