@@ -27,7 +27,7 @@ from fwca_core.paths import config_dir, scenarios_dir
 from fwca_core.recording import read_json_topic
 from fwca_core.scenario import load_scenario
 from fwca_sim.attacker import run_under_attack
-from fwca_sim.convert import datalink_signature, sign_datalink
+from fwca_sim.convert import datalink_signature, ordinal, sign_datalink
 
 
 def _message(sender='B', sequence=7, stamp_s=3, x=1.0):
@@ -198,3 +198,18 @@ def test_an_insider_with_a_valid_key_that_lies_is_caught_by_its_flight(tmp_path,
     assert [(d['id'], d['aircraft']) for d in caught] == [('A', 'B')], caught
     assert summary['separation_kept'], summary['pairs']
     assert np.isfinite(summary['pairs'][0]['min_distance'])
+
+
+def test_a_restarted_sender_s_new_epoch_is_not_a_replay_and_its_old_one_is():
+    """Sequence numbers restart at 1 in a new epoch; the dead process's messages are replays."""
+    key = SigningKey.generate()
+    verifier = Verifier({'B': bytes(key.verify_key)})
+    signed = {n: datalink_signature(sign_datalink(_message(sequence=n), Signer(key)))
+              for n in (1, 2, 3)}
+    for n in (1, 2, 3):
+        assert verifier.check('B', ordinal(0, n), *signed[n]) is None
+    for n in (1, 2):  # the restarted process, numbering from 1 again
+        assert verifier.check('B', ordinal(1, n), *signed[n]) is None
+    assert verifier.check('B', ordinal(0, 3), *signed[3]) == 'replayed'  # the old process
+    assert verifier.check('B', ordinal(1, 2), *signed[2]) == 'replayed'
+    assert verifier.counts()['verified'] == 5
