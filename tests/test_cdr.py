@@ -5,6 +5,7 @@ import math
 import pytest
 
 from fwca_core.cdr import (
+    decode_odometry_position,
     encode_aircraft_state,
     encode_clock,
     encode_odometry,
@@ -33,6 +34,21 @@ def test_odometry_round_trips_through_rclpy():
     assert (t.linear.x, t.linear.y, t.linear.z) == (80.0, 0.5, -1.0)
     assert (t.angular.x, t.angular.y, t.angular.z) == (0.01, 0.02, 0.1)
     assert list(msg.pose.covariance) == [0.0] * 36
+
+
+@pytest.mark.parametrize('frame,child', [('map', 'A/base_link'), ('', 'U0001/base_link'),
+                                         ('odom_frame', 'x')])
+def test_the_quick_odometry_read_equals_rclpy_s(frame, child):
+    """decode_odometry_position reads rclpy's own serialization, whatever the frame lengths."""
+    from nav_msgs.msg import Odometry
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 340_000_000
+    msg.header.frame_id, msg.child_frame_id = frame, child
+    msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = (
+        -1.25, 7.5, 3010.0)
+    data = rclpy_serialization.serialize_message(msg)
+    assert decode_odometry_position(data) == (12_340_000_000, (-1.25, 7.5, 3010.0))
+    assert decode_odometry_position(b'\x00\x00' + data[2:]) is None  # big-endian: not read
 
 
 def test_aircraft_state_round_trips_through_rclpy():

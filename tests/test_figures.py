@@ -129,3 +129,37 @@ def test_sixteen_aircraft_render_every_figure(swarm16):
     assert len(run.pairs) == 120
     assert run.masd == pytest.approx(19.2 + 2 * 10.4)  # no scenario file: algorithm.yaml's dsd
     assert len(set(figures.aircraft_colours(16))) == 16
+
+
+def test_a_large_swarm_lists_its_close_pairs_and_sums_up_the_rest(tmp_path):
+    """60 aircraft (1770 pairs): summary.json lists the pairs within 3 safe distances.
+
+    Exactly those pairwise_minima finds under that, in its order; the others are summed up in
+    `pairs_beyond`; the terminal shows the closest pairs; the table figure and the CSV hold the
+    listed pairs as rows; every figure is drawn.
+    """
+    from fwca_core.recording import read_truth
+    from fwca_core.summary import format_table, LISTED_WITHIN_SAFE_DISTANCES, pairwise_minima
+    scenario = scenario_from_dict(dense_swarm(60, seed=3, duration=4.0), 'swarm60',
+                                  config_dir())
+    recording = _record(scenario, tmp_path / 'run.mcap', avoidance=False)
+    summary = summarise(recording)
+    tracks = read_truth(recording, scenario.aircraft_ids)
+    within = LISTED_WITHIN_SAFE_DISTANCES * scenario.safe_distance
+    every = pairwise_minima(tracks.ids, tracks.times, tracks.positions)
+    assert summary['pairs'] == [p for p in every if p['min_distance'] < within]
+    beyond = summary['pairs_beyond']
+    assert 0 < len(summary['pairs']) and beyond['count'] == len(every) - len(summary['pairs'])
+    assert sum(beyond['histogram']['counts']) == beyond['count']
+    assert beyond['min_distance_quantiles_m']['0'] >= within
+    rest = min(p['min_distance'] for p in every if p['min_distance'] >= within)
+    assert beyond['min_distance_quantiles_m']['0'] == pytest.approx(rest, abs=0.5)
+    assert summary['separation_kept'] == all(p['min_distance'] >= scenario.safe_distance
+                                             for p in every)
+    text = format_table(summary)
+    assert '60 aircraft, 1770 pairs' in text and len(text.splitlines()) <= 13
+    written = figures.write_figures(recording, tmp_path / 'figures')
+    _check_images(tmp_path / 'figures', written)
+    with open(tmp_path / 'figures' / figures.TABLE_CSV, newline='') as stream:
+        rows = list(csv.DictReader(stream))
+    assert [(r['a'], r['b']) for r in rows] == [(p['a'], p['b']) for p in summary['pairs']]

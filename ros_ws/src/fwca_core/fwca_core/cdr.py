@@ -127,3 +127,21 @@ def encode_tf(stamp_s: float, frame_id: str, children: list[str], translations: 
         buffer.string(child)
         buffer.pack('<7d', *translation, *rotation)
     return ENCAPSULATION + bytes(buffer.data)
+
+
+def decode_odometry_position(data: bytes) -> tuple[int, tuple[float, float, float]] | None:
+    """Return (stamp ns, pose position (x, y, z) m) of nav_msgs/msg/Odometry CDR bytes.
+
+    A few struct reads (readers of 50 Hz truth for a thousand aircraft cannot afford a full
+    decode); None when the bytes are not little-endian CDR, for the caller's full decoder.
+    """
+    if data[:2] != ENCAPSULATION[:2]:
+        return None
+    body = memoryview(data)[4:]
+    sec, nanosec, length = struct.unpack_from('<iII', body, 0)
+    offset = 12 + length  # past frame_id
+    offset += -offset % 4
+    (length,) = struct.unpack_from('<I', body, offset)
+    offset += 4 + length  # past child_frame_id
+    offset += -offset % 8
+    return sec * 1_000_000_000 + nanosec, struct.unpack_from('<3d', body, offset)

@@ -12,12 +12,18 @@ and writes, headless (matplotlib's Agg renderer, no window):
 - `min_distance_table`: the pairwise minimum-distance matrix (as the paper's Tables 9 and 12),
   cells below the safe distance highlighted; the same matrix goes to `min_distance_table.csv`.
 
-Minimum distances are those of summary.json (`fwca_core.summary.pairwise_minima` on the full
+Minimum distances are those of summary.json (`fwca_core.summary.listed_pairs` on the full
 tracks, linear between samples); only the drawn lines are subsampled.
+
+A large swarm (more than `summary.LISTED_PAIRS_MAX` pairs: over 45 aircraft) is drawn so that
+the figures stay quick and readable: the distance figure shows the pairs summary.json lists (those
+within 3 safe distances), the table figure and the CSV hold those pairs as rows (a, b, minimum,
+time) instead of an N x N matrix, and beyond `LABELLED_AIRCRAFT` aircraft the paths are drawn
+as one collection without a per-aircraft legend and only the first `MAX_LABELS` maneuvers are
+labelled.
 """
 
 from dataclasses import dataclass
-import itertools
 import math
 from pathlib import Path
 
@@ -25,12 +31,15 @@ import numpy as np
 
 from . import paths
 from .recording import EVENTS_TOPIC, read_json_topic, read_metadata, read_truth
-from .summary import pairwise_minima
+from .summary import listed_pairs
 
 FIGURE_SIZE = (10.0, 8.0)  # in
 DPI = 120  # dots per inch of the PNG files: 1200 x 960 pixels
 MAX_SAMPLES = 500  # drawn points per track at most (the tracks are subsampled to this)
 HIGHLIGHTED_PAIRS = 8  # the closest pairs drawn in colour in the distance figure
+LABELLED_AIRCRAFT = 40  # beyond this many aircraft: no per-aircraft legend, tracks in bulk
+MAX_LABELS = 30  # the first maneuvers labelled in the top view (the rest are markers only)
+TABLE_ROWS = 30  # a large swarm's table figure: its closest pairs, one per row
 DEFAULT_AIRFRAME = 'paper_uav'  # airframe assumed when the scenario file cannot be read
 FIGURE_NAMES = ('paths_3d', 'top_view', 'distance', 'min_distance_table')
 TABLE_CSV = 'min_distance_table.csv'
@@ -47,8 +56,9 @@ class RunData:
     """What the figures show of one recorded run.
 
     times: (T,) s; positions: (T, N, 3) ENU m; events: the avoidance events (dicts with t s,
-    id, kind, maneuver) in time order; pairs: summary.json's pair minima (a, b, min_distance m,
-    t s); safe_distance, dsd and masd: m (masd = dsd + 2 spans, of the aircraft type(s) flown);
+    id, kind, maneuver) in time order; pairs: summary.json's listed pair minima (a, b,
+    min_distance m, t s); beyond: its pairs_beyond block (None: every pair is listed);
+    safe_distance, dsd and masd: m (masd = dsd + 2 spans, of the aircraft type(s) flown);
     avoidance: True, False or None (not recorded).
     """
 
@@ -62,6 +72,7 @@ class RunData:
     dsd: float
     masd: float
     avoidance: bool | None
+    beyond: dict | None = None
 
 
 def _spans_and_dsd(metadata, ids, config_dir):
@@ -87,25 +98,32 @@ def _spans_and_dsd(metadata, ids, config_dir):
     return {i: spans[types[i]] for i in ids}, float(dsd)
 
 
-def load_run(mcap_path, config_dir=None):
+def load_run(mcap_path, config_dir=None, tracks=None, summary=None):
     """Read a recording into RunData (metadata, true tracks, events, pair minima, MASD).
 
     :param mcap_path: the run's run.mcap
     :param config_dir: config/ folder with airframes/ and algorithm.yaml (default: the project's)
+    :param tracks, summary: the recording's read_truth and summary.json document, if the
+        caller has them already (the pairs are then the summary's)
     """
     from .algorithm_config import masd
     metadata = read_metadata(mcap_path)
-    tracks = read_truth(mcap_path, metadata.get('aircraft'))
+    if tracks is None:
+        tracks = read_truth(mcap_path, metadata.get('aircraft'))
     events = sorted(read_json_topic(mcap_path, EVENTS_TOPIC), key=lambda e: (e['t'], e['id']))
     spans, dsd = _spans_and_dsd(metadata, tracks.ids, config_dir)
     widest = max(spans.values())  # the MASD of the widest type: the line every pair is held to
     avoidance = metadata.get('avoidance')
+    safe_distance = float(metadata.get('safe_distance', 0.0))
+    if summary is None:
+        pairs, beyond = listed_pairs(tracks.ids, tracks.times, tracks.positions, safe_distance)
+    else:
+        pairs, beyond = summary['pairs'], summary.get('pairs_beyond')
     return RunData(
         scenario=metadata.get('scenario', Path(mcap_path).stem), ids=list(tracks.ids),
-        times=tracks.times, positions=tracks.positions, events=events,
-        pairs=pairwise_minima(tracks.ids, tracks.times, tracks.positions),
-        safe_distance=float(metadata.get('safe_distance', 0.0)), dsd=dsd,
-        masd=masd(dsd, widest, widest), avoidance=avoidance)
+        times=tracks.times, positions=tracks.positions, events=events, pairs=pairs,
+        safe_distance=safe_distance, dsd=dsd, masd=masd(dsd, widest, widest),
+        avoidance=avoidance, beyond=beyond)
 
 
 def aircraft_colours(count):
@@ -187,7 +205,13 @@ def plot_paths_3d(run, max_samples=MAX_SAMPLES):
     ax = fig.add_axes((0.0, 0.02, 0.74, 0.9), projection='3d')
     colours = aircraft_colours(len(run.ids))
     _, positions = _subsample(run, max_samples)
-    for k, aircraft_id in enumerate(run.ids):
+    if len(run.ids) > LABELLED_AIRCRAFT:
+        from mpl_toolkits.mplot3d.art3d import Line3DCollection  # type: ignore[import-untyped]
+        ax.add_collection3d(Line3DCollection(positions.transpose(1, 0, 2), colors=colours,
+                                             linewidths=0.8))
+        ax.scatter(*positions[0].T, c=colours, marker='o', s=10, edgecolors='black',
+                   linewidths=0.4, depthshade=False)
+    for k, aircraft_id in enumerate(run.ids if len(run.ids) <= LABELLED_AIRCRAFT else ()):
         track = positions[:, k]
         ax.plot(track[:, 0], track[:, 1], track[:, 2], color=colours[k], linewidth=1.4,
                 label=aircraft_id)
@@ -201,10 +225,16 @@ def plot_paths_3d(run, max_samples=MAX_SAMPLES):
     ax.set_ylabel('y north (m)', labelpad=8)
     ax.set_zlabel('z altitude (m)', labelpad=10)
     ax.set_title(_title(run, '3D flight paths'))
-    aircraft_handles, _ = ax.get_legend_handles_labels()
-    fig.legend(handles=aircraft_handles + _marker_legend_handles(run), loc='center right',
-               title='aircraft', fontsize=9, ncols=_legend_columns(len(run.ids)))
+    _legend(fig, ax, run)
     return fig
+
+
+def _legend(fig, ax, run):
+    """Add the legend: the aircraft (or how many, in a large swarm) and the marker kinds."""
+    aircraft_handles, _ = ax.get_legend_handles_labels()
+    title = 'aircraft' if len(run.ids) <= LABELLED_AIRCRAFT else f'{len(run.ids)} aircraft'
+    fig.legend(handles=aircraft_handles + _marker_legend_handles(run), loc='center right',
+               title=title, fontsize=9, ncols=_legend_columns(len(run.ids)))
 
 
 MIN_HORIZONTAL_SHARE = 0.25  # each horizontal axis of the 3D view spans at least this share...
@@ -239,8 +269,10 @@ def _place_labels(fig, ax, labels, obstacles=()):
     axes_box = ax.get_window_extent(renderer)
     scale = fig.dpi / 72.0  # display pixels per point
     marker = 5.0 * scale
-    placed = [Bbox.from_bounds(px - marker, py - marker, 2 * marker, 2 * marker)
-              for px, py in (ax.transData.transform(point) for point in obstacles)]
+    # boxes placed so far, (x0, y0, x1, y1) display pixels: the markers, then each label
+    placed = np.array([(px - marker, py - marker, px + marker, py + marker)
+                       for px, py in (ax.transData.transform(point) for point in obstacles)],
+                      dtype=float).reshape(-1, 4)
     directions = [(1, 1), (1, -1), (-1, 1), (-1, -1), (1, 0), (-1, 0), (0, 1), (0, -1)]
     radii = [8, 20, 34, 50, 70, 95, 125, 160, 200]
     for text, (x, y), colour in labels:
@@ -256,7 +288,7 @@ def _place_labels(fig, ax, labels, obstacles=()):
                 left = anchor[0] + ox - (width if dx < 0 else 0 if dx > 0 else width / 2)
                 bottom = anchor[1] + oy - (height if dy < 0 else 0 if dy > 0 else height / 2)
                 box = Bbox.from_bounds(left, bottom, width, height)
-                overlap = sum(_overlap_area(box, other) for other in placed)
+                overlap = _overlap_with(box, placed)
                 outside = width * height - _overlap_area(box, axes_box)
                 cost = overlap + 4.0 * outside + 0.01 * radius
                 if cost < best_cost:
@@ -264,7 +296,7 @@ def _place_labels(fig, ax, labels, obstacles=()):
             if best_cost <= 0.01 * radii[-1]:
                 break
         box, ox, oy, dx, dy, radius = best
-        placed.append(box)
+        placed = np.vstack([placed, (box.x0, box.y0, box.x1, box.y1)])
         ha = 'left' if dx > 0 else 'right' if dx < 0 else 'center'
         va = 'bottom' if dy > 0 else 'top' if dy < 0 else 'center'
         arrow = dict(arrowstyle='-', color=colour, linewidth=0.9, linestyle=(0, (2, 2)),
@@ -274,6 +306,13 @@ def _place_labels(fig, ax, labels, obstacles=()):
                     arrowprops=arrow if radius > radii[0] else None,
                     bbox=dict(boxstyle='round,pad=0.2', facecolor='white', edgecolor=colour,
                               linewidth=0.9, alpha=0.85))
+
+
+def _overlap_with(box, boxes):
+    """Return the summed overlap area of a Bbox with (M, 4) boxes (x0, y0, x1, y1)."""
+    width = np.minimum(box.x1, boxes[:, 2]) - np.maximum(box.x0, boxes[:, 0])
+    height = np.minimum(box.y1, boxes[:, 3]) - np.maximum(box.y0, boxes[:, 1])
+    return float(np.sum(np.where((width > 0) & (height > 0), width * height, 0.0)))
 
 
 def _overlap_area(a, b):
@@ -303,7 +342,13 @@ def _zoom_region(positions, points):
 
 def _draw_top_tracks(ax, run, positions, points, colours, marker_scale=1.0):
     """Draw the tracks, start points and event markers of the top view on `ax`."""
-    for k, aircraft_id in enumerate(run.ids):
+    if len(run.ids) > LABELLED_AIRCRAFT:
+        from matplotlib.collections import LineCollection
+        ax.add_collection(LineCollection(positions[:, :, :2].transpose(1, 0, 2),
+                                         colors=colours, linewidths=0.8))
+        ax.scatter(*positions[0, :, :2].T, c=colours, marker='o', s=10 * marker_scale,
+                   edgecolors='black', linewidths=0.4, zorder=4)
+    for k, aircraft_id in enumerate(run.ids if len(run.ids) <= LABELLED_AIRCRAFT else ()):
         track = positions[:, k]
         ax.plot(track[:, 0], track[:, 1], color=colours[k], linewidth=1.4, label=aircraft_id)
         ax.plot(*track[0, :2], color=colours[k], marker='o', markersize=7 * marker_scale,
@@ -357,11 +402,9 @@ def plot_top_view(run, max_samples=MAX_SAMPLES):
         _set_equal_limits(fig, labelled, region)
         labelled.set_title('zoom on the maneuvers (dashed box)', fontsize=10)
     fig.suptitle(_title(run, 'top view'), y=0.975, fontsize=12)
-    aircraft_handles, _ = whole.get_legend_handles_labels()
-    fig.legend(handles=aircraft_handles + _marker_legend_handles(run), loc='center right',
-               title='aircraft', fontsize=9, ncols=_legend_columns(len(run.ids)))
+    _legend(fig, whole, run)
     labels = [(f"{event['id']}: {event['maneuver']} @{event['t']:.1f} s", point[:2], colours[k])
-              for event, k, point in points if event['kind'] in MANEUVER_KINDS]
+              for event, k, point in points if event['kind'] in MANEUVER_KINDS][:MAX_LABELS]
     obstacles = [point[:2] for _, _, point in points] + list(positions[0, :, :2])
     _place_labels(fig, labelled, labels, obstacles)
     return fig
@@ -385,12 +428,14 @@ def _set_equal_limits(fig, ax, region):
 
 
 def pair_distances(run):
-    """Return (labels 'A-B', (T, P) distances m) of every pair, in summary.json's pair order."""
-    labels, columns = [], []
-    for i, j in itertools.combinations(range(len(run.ids)), 2):
-        labels.append(f'{run.ids[i]}-{run.ids[j]}')
-        columns.append(np.linalg.norm(run.positions[:, j] - run.positions[:, i], axis=1))
-    return labels, np.stack(columns, axis=1)
+    """Return (labels 'A-B', (T, P) distances m) of the listed pairs, in summary.json's order."""
+    index = {aircraft_id: k for k, aircraft_id in enumerate(run.ids)}
+    first = [index[p['a']] for p in run.pairs]
+    second = [index[p['b']] for p in run.pairs]
+    labels = [f"{p['a']}-{p['b']}" for p in run.pairs]
+    if not labels:
+        return labels, np.zeros((len(run.times), 0))
+    return labels, np.linalg.norm(run.positions[:, second] - run.positions[:, first], axis=2)
 
 
 def plot_distance(run, max_samples=MAX_SAMPLES, highlighted=HIGHLIGHTED_PAIRS):
@@ -414,9 +459,9 @@ def plot_distance(run, max_samples=MAX_SAMPLES, highlighted=HIGHLIGHTED_PAIRS):
     times = run.times[::step]
     others = [p for p in range(len(labels)) if p not in chosen]
     colours = aircraft_colours(max(len(chosen), 1)) if len(chosen) > 1 else ['#1f77b4']
-    top = float(np.max(distances)) * 1.04
-    zoom_top = max(3.0 * run.safe_distance, 1.4 * run.pairs[chosen[-1]]['min_distance'],
-                   1.5 * run.masd)
+    top = float(np.max(distances)) * 1.04 if distances.size else 4.0 * run.safe_distance
+    zoom_top = max(3.0 * run.safe_distance, 1.5 * run.masd,
+                   1.4 * run.pairs[chosen[-1]]['min_distance'] if chosen else 0.0)
     handles = []
     for ax in (overview, zoom):
         if others:
@@ -461,6 +506,12 @@ def plot_distance(run, max_samples=MAX_SAMPLES, highlighted=HIGHLIGHTED_PAIRS):
         handles.append(Line2D([], [], color='0.6', linewidth=0.6,
                               label=f'other pairs ({len(others)})'))
     title = (f'closest {len(chosen)} of {len(labels)} pairs' if others else 'pair')
+    if run.beyond is not None:
+        handles.append(Line2D([], [], linestyle='none', label=(
+            f"{run.beyond['count']} more pairs, never within {run.beyond['within_m']:.0f} m, "
+            'not drawn')))
+        title = (f'closest {len(chosen)} of {len(labels)} pairs within '
+                 f"{run.beyond['within_m']:.0f} m")
     fig.legend(handles=handles, loc='center right', fontsize=8, title=f'{title}: minimum',
                title_fontsize=9)
     return fig
@@ -480,8 +531,11 @@ def plot_min_distance_table(run):
     """Return the Figure of the pairwise minimum-distance table (m, 1 decimal).
 
     Ids head the rows and columns; cells below the safe distance are filled light red, below MASD
-    dark red; the diagonal shows '-'.
+    dark red; the diagonal shows '-'. A large swarm's (run.beyond set) is the table of its
+    TABLE_ROWS closest pairs instead.
     """
+    if run.beyond is not None:
+        return _plot_closest_pairs_table(run)
     fig = new_figure()
     ax = fig.add_axes((0.04, 0.1, 0.92, 0.8))
     ax.axis('off')
@@ -529,8 +583,46 @@ def plot_min_distance_table(run):
     return fig
 
 
+def _plot_closest_pairs_table(run):
+    """Return the Figure of a large swarm's closest pairs: a, b, minimum m, when s."""
+    fig = new_figure()
+    ax = fig.add_axes((0.1, 0.1, 0.8, 0.8))
+    ax.axis('off')
+    closest = sorted(run.pairs, key=lambda p: (p['min_distance'], p['a'], p['b']))[:TABLE_ROWS]
+    cells = [[p['a'], p['b'], f"{p['min_distance']:.1f}", f"{p['t']:.2f}"] for p in closest]
+    fills = [['white', 'white', BELOW_MASD_FILL if p['min_distance'] < run.masd else
+              BELOW_SAFE_FILL if p['min_distance'] < run.safe_distance else 'white', 'white']
+             for p in closest]
+    header = '#dde6f0'
+    if cells:
+        height = min(1.0, 0.04 * (len(cells) + 1))
+        table = ax.table(cellText=cells, cellColours=fills, colColours=[header] * 4,
+                         colLabels=['a', 'b', 'minimum distance, m', 'at, s'], cellLoc='center',
+                         bbox=(0.1, 1.0 - height, 0.8, height))
+        table.auto_set_font_size(False)
+        table.set_fontsize(9)
+    below = sum(p['min_distance'] < run.safe_distance for p in run.pairs)
+    count = len(run.ids)
+    ax.set_title(_title(run, f'the {len(cells)} closest of {count * (count - 1) // 2} pairs'),
+                 fontsize=13)
+    fig.text(0.5, 0.035, f"safe distance {run.safe_distance:.1f} m, MASD {run.masd:.1f} m; "
+             f"{below} pairs below the safe distance; {len(run.pairs)} came within "
+             f"{run.beyond['within_m']:.0f} m (all in min_distance_table.csv)",
+             ha='center', va='bottom', fontsize=10)
+    return fig
+
+
 def write_table_csv(run, path):
-    """Write the minimum-distance matrix as CSV: header `id,<ids>`, m to 0.001, diagonal empty."""
+    """Write the minimum-distance matrix as CSV: header `id,<ids>`, m to 0.001, diagonal empty.
+
+    A large swarm's (run.beyond set) is its listed pairs instead, one per row: header
+    `a,b,min_distance_m,t_s`.
+    """
+    if run.beyond is not None:
+        lines = ['a,b,min_distance_m,t_s'] + [
+            f"{p['a']},{p['b']},{p['min_distance']:.3f},{p['t']:.3f}" for p in run.pairs]
+        Path(path).write_text('\n'.join(lines) + '\n')
+        return
     matrix = distance_matrix(run)
     lines = [','.join(['id'] + run.ids)]
     for i, aircraft_id in enumerate(run.ids):
@@ -540,7 +632,7 @@ def write_table_csv(run, path):
 
 
 def write_figures(mcap_path, out_dir, formats=('png', 'svg'), dpi=DPI, max_samples=MAX_SAMPLES,
-                  config_dir=None, names=FIGURE_NAMES):
+                  config_dir=None, names=FIGURE_NAMES, tracks=None, summary=None):
     """Write the run's figures and the minimum-distance CSV; return the paths written.
 
     :param mcap_path: a run.mcap of either engine
@@ -552,9 +644,10 @@ def write_figures(mcap_path, out_dir, formats=('png', 'svg'), dpi=DPI, max_sampl
     :param config_dir: config/ folder for the airframes and algorithm.yaml (MASD); default the
         project's
     :param names: which of FIGURE_NAMES to draw (the CSV is always written)
+    :param tracks, summary: as load_run takes them
     """
     import matplotlib
-    run = load_run(mcap_path, config_dir)
+    run = load_run(mcap_path, config_dir, tracks, summary)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []

@@ -14,6 +14,8 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 
+from .cdr import decode_odometry_position
+
 RUN_METADATA = 'fwca_run'  # metadata record the recorder writes: scenario name, ids, duration...
 TRUTH_TYPE = 'nav_msgs/msg/Odometry'
 
@@ -65,14 +67,21 @@ def read_truth(path: str | Path, ids: Sequence[str] | None = None) -> TruthTrack
             summary = reader.get_summary()
             channels = summary.channels.values() if summary else []
             topics = [c.topic for c in channels if c.topic.endswith('/truth')]
-            for _, channel, _, odometry in reader.iter_decoded_messages(topics=topics or None):
+            decoder = DecoderFactory()
+            for schema, channel, message in reader.iter_messages(topics=topics or None):
                 if not channel.topic.endswith('/truth'):
                     continue
                 aircraft_id = channel.topic.strip('/').split('/')[0]
-                stamp = odometry.header.stamp
-                t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
-                p = odometry.pose.pose.position
-                samples.setdefault(aircraft_id, {})[t_ns] = (p.x, p.y, p.z)
+                sample = decode_odometry_position(message.data)
+                if sample is None:  # not little-endian CDR: decode it in full
+                    decode = decoder.decoder_for(channel.message_encoding, schema)
+                    if decode is None:
+                        raise RecordingError(f'{path}: {channel.topic}: cannot decode '
+                                             f'{channel.message_encoding}')
+                    odometry = decode(message.data)
+                    stamp, p = odometry.header.stamp, odometry.pose.pose.position
+                    sample = (stamp.sec * 1_000_000_000 + stamp.nanosec, (p.x, p.y, p.z))
+                samples.setdefault(aircraft_id, {})[sample[0]] = sample[1]
     except Exception as error:  # mcap raises several types for a damaged file
         raise RecordingError(f'{path}: cannot read the recording: {error}') from None
     if ids is None:
@@ -156,12 +165,16 @@ def read_json_topics(path: str | Path,
     return documents
 
 
-def summarise(path: str | Path) -> dict[str, Any]:
-    """Return the summary.json document of a recording, from the recording alone."""
+def summarise(path: str | Path, tracks: TruthTracks | None = None) -> dict[str, Any]:
+    """Return the summary.json document of a recording, from the recording alone.
+
+    :param tracks: the recording's read_truth, if the caller has read it already
+    """
     from .summary import build_summary
     path = Path(path)
     metadata = read_metadata(path)
-    tracks = read_truth(path, metadata.get('aircraft'))
+    if tracks is None:
+        tracks = read_truth(path, metadata.get('aircraft'))
     from .receiver import total_counts
     events = read_json_topic(path, EVENTS_TOPIC)
     activations = sorted(({'t': e['t'], 'id': e['id'], 'maneuver': e['maneuver']}
@@ -178,7 +191,8 @@ def summarise(path: str | Path) -> dict[str, Any]:
     return build_summary(
         metadata.get('scenario', path.stem), metadata.get('safe_distance', 0.0), tracks.ids,
         tracks.times, tracks.positions, duration=metadata.get('duration', tracks.times[-1]),
-        wall_time=metadata.get('flight_wall_time', wall_time_span(path)),
+        wall_time=(metadata['flight_wall_time'] if 'flight_wall_time' in metadata
+                   else wall_time_span(path)),  # only a graph's needs the recording scanned
         activations=activations, datalink=stats[-1] if stats else None,
         missed_deadlines=count_messages(path, lambda topic: topic.endswith(MISSED_SUFFIX)),
         authentication=authentication,

@@ -25,26 +25,36 @@ def segment_minimum(times: Floats, relative: Floats) -> tuple[float, float]:
     :param times: (T,) sample times, s, increasing
     :param relative: (T, 3) position of one aircraft relative to the other, m
     """
+    distances, when = segment_minima(times, np.asarray(relative, dtype=float)[:, None, :])
+    return float(distances[0]), float(when[0])
+
+
+def segment_minima(times: Floats, relative: Floats) -> tuple[Floats, Floats]:
+    """Return (minimum distances m, times s) of K relative tracks (T, K, 3), as segment_minimum.
+
+    The one home of the closest-approach formula: segment_minimum is its K = 1 case.
+    """
     times = np.asarray(times, dtype=float)
     relative = np.asarray(relative, dtype=float)
-    distances = np.linalg.norm(relative, axis=1)
-    best = int(np.argmin(distances))
-    best_distance, best_time = float(distances[best]), float(times[best])
+    columns = np.arange(relative.shape[1])
+    distances = np.linalg.norm(relative, axis=2)
+    best = np.argmin(distances, axis=0)
+    best_distance, best_time = distances[best, columns], times[best]
     if len(times) < 2:
         return best_distance, best_time
     start, delta = relative[:-1], np.diff(relative, axis=0)
-    length_sq = np.einsum('ij,ij->i', delta, delta)
+    length_sq = np.einsum('tkj,tkj->tk', delta, delta)
     with np.errstate(invalid='ignore', divide='ignore'):
         fraction = np.where(length_sq > 0.0,
-                            -np.einsum('ij,ij->i', start, delta) / length_sq, 0.0)
+                            -np.einsum('tkj,tkj->tk', start, delta) / length_sq, 0.0)
     fraction = np.clip(fraction, 0.0, 1.0)
-    closest = start + fraction[:, None] * delta
-    segment_distance = np.linalg.norm(closest, axis=1)
-    k = int(np.argmin(segment_distance))
-    if segment_distance[k] < best_distance:
-        best_distance = float(segment_distance[k])
-        best_time = float(times[k] + fraction[k] * (times[k + 1] - times[k]))
-    return best_distance, best_time
+    closest = start + fraction[:, :, None] * delta
+    segment_distance = np.linalg.norm(closest, axis=2)
+    k = np.argmin(segment_distance, axis=0)
+    between = segment_distance[k, columns]
+    better = between < best_distance
+    when = times[k] + fraction[k, columns] * (times[k + 1] - times[k])
+    return np.where(better, between, best_distance), np.where(better, when, best_time)
 
 
 def pairwise_minima(ids: Sequence[str], times: Floats, positions: Floats) -> list[dict]:
@@ -62,6 +72,61 @@ def pairwise_minima(ids: Sequence[str], times: Floats, positions: Floats) -> lis
     return pairs
 
 
+LISTED_PAIRS_MAX = 990  # summary.json lists every pair of a swarm of up to 45 aircraft...
+LISTED_WITHIN_SAFE_DISTANCES = 3.0  # ... and of a larger one the pairs that came this close
+EXACT_CHUNK = 2048  # candidate pairs whose closest approach is computed at once
+
+
+def listed_pairs(ids: Sequence[str], times: Floats, positions: Floats,
+                 safe_distance: float) -> tuple[list[dict], dict | None]:
+    """Return (the pairs summary.json lists, the `pairs_beyond` block or None).
+
+    Up to LISTED_PAIRS_MAX pairs: every pair (pairwise_minima), and no block. A larger swarm
+    (1024 aircraft have 523 776 pairs) lists the pairs whose minimum distance is under
+    LISTED_WITHIN_SAFE_DISTANCES safe distances, exactly as pairwise_minima would, in the same
+    order; the rest are summed up in the block by the smallest of their sampled distances. The
+    candidates come from a running minimum of every sample's distances (scipy's pdist), widened
+    by twice the largest step an aircraft takes between samples, so no close pair is missed.
+    """
+    count = len(ids)
+    if count * (count - 1) // 2 <= LISTED_PAIRS_MAX or safe_distance <= 0.0:
+        return pairwise_minima(ids, times, positions), None
+    from scipy.spatial.distance import pdist
+    positions = np.asarray(positions, dtype=float)
+    sampled = pdist(positions[0])
+    for k in range(1, len(times)):
+        np.minimum(sampled, pdist(positions[k]), out=sampled)
+    within = LISTED_WITHIN_SAFE_DISTANCES * safe_distance
+    steps = np.linalg.norm(np.diff(positions, axis=0), axis=2)
+    slack = 2.0 * float(steps.max()) if steps.size else 0.0
+    rows, cols = np.triu_indices(count, k=1)  # pdist's order: the pairs in pairwise_minima's
+    candidates = np.flatnonzero(sampled < within + slack)
+    pairs, listed = [], np.zeros(len(sampled), dtype=bool)
+    for begin in range(0, len(candidates), EXACT_CHUNK):
+        chosen = candidates[begin:begin + EXACT_CHUNK]
+        distances, when = segment_minima(
+            times, positions[:, cols[chosen]] - positions[:, rows[chosen]])
+        for p, distance, t in zip(chosen.tolist(), distances.tolist(), when.tolist()):
+            if distance < within:
+                listed[p] = True
+                pairs.append({'a': ids[rows[p]], 'b': ids[cols[p]],
+                              'min_distance': round(distance, 3), 't': round(t, 3)})
+    rest = sampled[~listed]
+    edges = np.linspace(within, max(float(rest.max()), within + 1.0), BEYOND_BINS + 1)
+    counts, _ = np.histogram(rest, bins=edges)
+    quantiles = np.quantile(rest, BEYOND_QUANTILES)
+    return pairs, {
+        'count': int(len(rest)), 'within_m': round(within, 3),
+        'min_distance_quantiles_m': {f'{q:g}': round(float(v), 3)
+                                     for q, v in zip(BEYOND_QUANTILES, quantiles)},
+        'histogram': {'edges_m': [round(float(e), 3) for e in edges],
+                      'counts': counts.tolist()}}
+
+
+BEYOND_BINS = 20
+BEYOND_QUANTILES = (0.0, 0.01, 0.1, 0.5, 0.9, 1.0)
+
+
 def build_summary(scenario_name: str, safe_distance: float, ids: Sequence[str],
                   times: Floats, positions: Floats, *, duration: float, wall_time: float,
                   activations: Iterable[dict] = (), datalink: dict | None = None,
@@ -76,7 +141,7 @@ def build_summary(scenario_name: str, safe_distance: float, ids: Sequence[str],
     what the graph's transport itself lost ({'lost': datalink messages published that never
     reached a receiver}), None in-process.
     """
-    pairs = pairwise_minima(ids, times, positions)
+    pairs, beyond = listed_pairs(ids, times, positions, safe_distance)
     sim_time = float(times[-1]) if len(times) else 0.0
     document = {
         'scenario': scenario_name,
@@ -86,6 +151,7 @@ def build_summary(scenario_name: str, safe_distance: float, ids: Sequence[str],
         'safe_distance': safe_distance,
         'aircraft': list(ids),
         'pairs': pairs,
+        **({} if beyond is None else {'pairs_beyond': beyond}),
         'separation_kept': all(p['min_distance'] >= safe_distance for p in pairs),
         'activations': list(activations),
         'datalink': dict(datalink or {'sent': 0, 'delivered': 0, 'dropped': 0}),
@@ -103,9 +169,18 @@ def write_summary(summary: dict, path: Path) -> None:
     path.write_text(json.dumps(summary, indent=2) + '\n')
 
 
+TABLE_MAX_AIRCRAFT = 12  # a larger swarm's terminal shows its closest pairs, not the matrix
+CLOSEST_SHOWN = 10
+
+
 def format_table(summary: dict) -> str:
-    """Return the pairwise minimum-distance matrix as text, one row per aircraft."""
+    """Return the pairwise minimum-distance matrix as text, one row per aircraft.
+
+    Beyond TABLE_MAX_AIRCRAFT aircraft, the CLOSEST_SHOWN closest pairs instead.
+    """
     ids = summary['aircraft']
+    if len(ids) > TABLE_MAX_AIRCRAFT:
+        return _closest_pairs_text(summary)
     matrix = {(p['a'], p['b']): p['min_distance'] for p in summary['pairs']}
     width = max(8, max(len(i) for i in ids) + 1)
     lines = [f"minimum distance between pairs, m (safe distance {summary['safe_distance']} m)",
@@ -118,6 +193,26 @@ def format_table(summary: dict) -> str:
         lines.append(f'{a:<{width}}' + ''.join(cells))
     verdict = 'kept' if summary['separation_kept'] else 'LOST'
     closest = min(summary['pairs'], key=lambda p: p['min_distance'])
+    lines.append(f"separation {verdict}; closest pair {closest['a']}-{closest['b']} "
+                 f"{closest['min_distance']:.1f} m at t = {closest['t']:.2f} s")
+    return '\n'.join(lines)
+
+
+def _closest_pairs_text(summary: dict) -> str:
+    """Return the closest pairs of a large swarm as text, then the verdict line."""
+    pairs = sorted(summary['pairs'], key=lambda p: (p['min_distance'], p['a'], p['b']))
+    safe = summary['safe_distance']
+    count = len(summary['aircraft'])
+    below = sum(p['min_distance'] < safe for p in pairs)
+    lines = [f'{count} aircraft, {count * (count - 1) // 2} pairs; {below} below the safe '
+             f'distance {safe} m; the {min(CLOSEST_SHOWN, len(pairs))} closest pairs, m:']
+    lines += [f"  {p['a']:>8} - {p['b']:<8} {p['min_distance']:9.1f} at t = {p['t']:.2f} s"
+              for p in pairs[:CLOSEST_SHOWN]]
+    if not pairs:
+        return '\n'.join(lines + [f"separation kept; no pair came within "
+                                  f"{summary['pairs_beyond']['within_m']} m"])
+    verdict = 'kept' if summary['separation_kept'] else 'LOST'
+    closest = pairs[0]
     lines.append(f"separation {verdict}; closest pair {closest['a']}-{closest['b']} "
                  f"{closest['min_distance']:.1f} m at t = {closest['t']:.2f} s")
     return '\n'.join(lines)

@@ -26,6 +26,7 @@ DEFAULT_SCENARIO = 'eight_aircraft'
 FAST_REAL_TIME_FACTOR = 4.0
 EXIT_BAD_INPUT = 2
 REANNOUNCE_S = 1.0  # run --restart-agents: lockstep announces a tick again after this wall time
+EVENTS_SHOWN = 40  # sim prints a large swarm's first events, then how many more
 MAX_RESTARTS = 8  # run --restart-agents: restarts in one run, whichever agents they are of
 
 
@@ -287,14 +288,16 @@ def _output_dir(options, scenario):
 
 
 def _summarise(mcap_path, out, figures=True):
-    from fwca_core.recording import summarise
+    from fwca_core.recording import read_metadata, read_truth, summarise
     from fwca_core.summary import format_table, write_summary
-    summary = summarise(mcap_path)
+    tracks = read_truth(mcap_path, read_metadata(mcap_path).get('aircraft'))  # read once
+    summary = summarise(mcap_path, tracks)
     write_summary(summary, out / 'summary.json')
     print(format_table(summary))
     if figures:
         from fwca_core.figures import write_figures
-        paths = write_figures(mcap_path, out, config_dir=config_dir())
+        paths = write_figures(mcap_path, out, config_dir=config_dir(), tracks=tracks,
+                              summary=summary)
         print(f'fwca: figures {", ".join(sorted({p.stem for p in paths}))} in {out}')
     return summary
 
@@ -318,8 +321,10 @@ def command_sim(options):
                     loss=engine.channel.config.loss)
     write_recording(result, metadata, out / 'run.mcap')
     write_decisions(result, out / 'decisions.jsonl')
-    for event in result.events:
+    for event in result.events[:EVENTS_SHOWN]:
         print(f"  t = {event['t']:6.2f} s  {event['id']}: {event['kind']} {event['maneuver']}")
+    if len(result.events) > EVENTS_SHOWN:
+        print(f'  ... and {len(result.events) - EVENTS_SHOWN} more events (decisions.jsonl)')
     _summarise(out / 'run.mcap', out)
     print(f'fwca: {scenario.duration} s simulated in {result.wall_time:.2f} s; recording '
           f'{out / "run.mcap"}, decisions {out / "decisions.jsonl"}')
