@@ -278,6 +278,38 @@ def test_two_committed_aircraft_do_not_recover_into_each_other(tmp_path, monkeyp
     assert closest(result) >= scenario.safe_distance
 
 
+class _BothDiveAgent(_ForcedAgent):
+    FORCED = {'A': 'dive', 'B': 'dive'}
+
+
+class _BothDiveStrategy(JointStrategy):
+    name = 'joint_both_dive'
+
+    def make_agent(self, aircraft, mailbox=None):
+        return _BothDiveAgent(aircraft, self.algorithm, self.parameters, mailbox)
+
+
+@pytest.mark.parametrize('a_from_north', [False, True])
+def test_of_two_conflicting_commitments_the_lower_priority_switches(tmp_path, monkeypatch,
+                                                                    a_from_north):
+    """Head-on, both forced to dive at the same instant: B (the larger id) switches at once.
+
+    The ACAS X rule: a conflict with a committed aircraft of higher priority is the lower one's
+    to solve, before its minimum dwell; A keeps its dive. Whichever side A comes from.
+    """
+    monkeypatch.setitem(REGISTRY, _BothDiveStrategy.name, _BothDiveStrategy)
+    south, north = (0.0, 0.0, 3000.0, 0.0, 70), (0.0, 1400.0, 3000.0, 180.0, 70)
+    rows = [('A', north), ('B', south)] if a_from_north else [('A', south), ('B', north)]
+    scenario = _write(tmp_path, 'both_dive', 60.0, rows, duration=14.0, dsd=19.2)
+    _, result = fly(scenario, strategy=_BothDiveStrategy.name)
+    dwell = load_algorithm_config(config_dir() / 'algorithm.yaml').min_dwell_s
+    switches = [(e['t'], e['id']) for e in result.events if e['kind'] == 'switch'
+                and e['t'] > 6.5]
+    assert switches and switches[0][1] == 'B' and switches[0][0] < 6.5 + dwell, switches
+    assert not [t for t, ident in switches if ident == 'A' and t < 6.5 + dwell]
+    assert closest(result) >= scenario.safe_distance
+
+
 def test_joint_through_the_graph_equals_the_engine(tmp_path, graph_env):
     """`run --strategy joint`: the agent nodes decide as the engine does."""
     from test_graph import comparable, engine_summary, fwca
