@@ -358,5 +358,9 @@ def write_figures(rows, report, out):
 
 
 def _save(fig, out, name):
-    for suffix in ('png', 'svg'):
-        fig.savefig(Path(out) / f'{name}.{suffix}', dpi=110)
+    """Write PNG and SVG; the same report gives the same bytes (no date, fixed SVG ids)."""
+    import matplotlib
+    with matplotlib.rc_context({'svg.hashsalt': 'fwca'}):
+        for suffix in ('png', 'svg'):
+            fig.savefig(Path(out) / f'{name}.{suffix}', dpi=110,
+                        metadata={'Date': None} if suffix == 'svg' else None)
