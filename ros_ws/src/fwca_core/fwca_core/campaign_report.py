@@ -271,9 +271,17 @@ def report_markdown(report, out, title):
 
 
 def replay_command(out, worst):
-    """Return the one command line that flies a listed encounter again in `sim`."""
+    """Return the one command line that flies a listed encounter again in `sim`.
+
+    A campaign folder inside the project is named from the project's root, where the command
+    runs, so that a report names no machine's path.
+    """
+    from .paths import project_root
     name = f'{worst["encounter"]}-c{worst["condition"]}'
-    return (f'tools/fwca campaign export {out} {worst["encounter"]} --condition '
+    folder = Path(out).resolve()
+    if folder.is_relative_to(project_root().resolve()):
+        folder = folder.relative_to(project_root().resolve())
+    return (f'tools/fwca campaign export {folder} {worst["encounter"]} --condition '
             f'{worst["condition"]} --out {name}.yaml && tools/fwca sim {name}.yaml')
 
 
