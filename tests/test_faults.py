@@ -27,11 +27,17 @@ def test_a_killed_world_stops_every_process_and_leaves_a_readable_recording(tmp_
 
 
 def test_a_killed_recorder_fails_the_run_with_a_message_naming_it(tmp_path, graph_env):
-    """SIGKILL the recorder mid-flight: the run exits 1 and says the recorder died."""
-    code, stderr, children, _ = kill_mid_run(tmp_path, graph_env, 'fwca_sim/recorder')
+    """SIGKILL the recorder mid-flight: the run exits 1 and says the recorder died.
+
+    Its file has no summary and ends in a torn chunk; what it wrote before reads all the same.
+    """
+    code, stderr, children, out = kill_mid_run(tmp_path, graph_env, 'fwca_sim/recorder')
     assert code == 1
     assert 'the recorder process exited with code -9' in stderr
     assert not [p for p in children if alive(p)]
+    partial = summarise(out / 'run.mcap')
+    assert partial['completed'] is False and 0.0 < partial['sim_time'] < 10.0
+    assert 'the recording up to the failure is' in stderr
 
 
 def test_messages_the_transport_loses_are_detected_counted_and_not_waited_for(tmp_path,

@@ -163,3 +163,29 @@ def test_a_large_swarm_lists_its_close_pairs_and_sums_up_the_rest(tmp_path):
     with open(tmp_path / 'figures' / figures.TABLE_CSV, newline='') as stream:
         rows = list(csv.DictReader(stream))
     assert [(r['a'], r['b']) for r in rows] == [(p['a'], p['b']) for p in summary['pairs']]
+
+
+def test_a_recording_cut_short_reads_up_to_the_cut(tmp_path):
+    """A run.mcap whose writer died (no summary, no footer, a torn chunk) still summarises.
+
+    What it held before the cut is read from its start: the truth up to there, not completed.
+    """
+    from mcap.writer import Writer
+    scenario = load_scenario(scenarios_dir() / 'head_on.yaml', config_dir())
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Writer, '__init__', _small_chunks(Writer.__init__))
+        recording = _record(scenario, tmp_path / 'run.mcap')
+    whole = summarise(recording)
+    cut = tmp_path / 'cut.mcap'
+    data = recording.read_bytes()
+    cut.write_bytes(data[:len(data) // 2])
+    partial = summarise(cut)
+    assert whole['completed'] and partial['completed'] is False
+    assert 0.0 < partial['sim_time'] < whole['sim_time']
+    assert partial['aircraft'] == whole['aircraft']  # the metadata, first in the file, read
+
+
+def _small_chunks(init):
+    def patched(self, output, **options):
+        init(self, output, **{**options, 'chunk_size': 16 * 1024})
+    return patched

@@ -10,7 +10,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from mcap.reader import make_reader
+from mcap.reader import make_reader, NonSeekingReader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 
@@ -33,6 +33,44 @@ class TruthTracks:
     positions: np.ndarray
 
 
+def _records(path: str | Path, method: str, decoded: bool = False, **options: Any) -> list:
+    """Return the records `reader.<method>(**options)` yields, as a list.
+
+    A recording cut short (its writer was killed: no summary, no footer, a torn last chunk) is
+    read again from its start with a streaming reader, and what it held up to the cut is kept.
+    """
+    factories = [DecoderFactory()] if decoded else []
+    with open(path, 'rb') as stream:
+        try:
+            return list(getattr(make_reader(stream, decoder_factories=factories),
+                                method)(**options))
+        except Exception:  # mcap raises several types for a damaged file
+            stream.seek(0)
+        records: list = []
+        if method != 'iter_metadata':
+            options = {**options, 'log_time_order': False}  # as written: it may end mid-file
+        try:
+            for record in getattr(NonSeekingReader(stream, decoder_factories=factories),
+                                  method)(**options):
+                records.append(record)
+        except Exception:
+            if not records:
+                raise
+        return records
+
+
+def _topics(path: str | Path, wanted: Callable[[str], bool]) -> list[str] | None:
+    """Return the recorded topics `wanted` accepts, or None when the file has no summary."""
+    try:
+        with open(path, 'rb') as stream:
+            summary = make_reader(stream).get_summary()
+    except Exception:  # a recording cut short
+        return None
+    if summary is None:
+        return None
+    return sorted({c.topic for c in summary.channels.values() if wanted(c.topic)})
+
+
 def read_metadata(path: str | Path) -> dict[str, Any]:
     """Return the run metadata dict (values JSON-decoded) of a recording, or {} if it has none.
 
@@ -41,11 +79,9 @@ def read_metadata(path: str | Path) -> dict[str, Any]:
     if not Path(path).is_file():
         raise RecordingError(f'{path}: no such recording')
     try:
-        with open(path, 'rb') as stream:
-            reader = make_reader(stream)
-            for record in reader.iter_metadata():
-                if record.name == RUN_METADATA:
-                    return {key: json.loads(value) for key, value in record.metadata.items()}
+        for record in _records(path, 'iter_metadata'):
+            if record.name == RUN_METADATA:
+                return {key: json.loads(value) for key, value in record.metadata.items()}
     except Exception as error:  # mcap raises several types for a damaged file
         raise RecordingError(f'{path}: cannot read the recording: {error}') from None
     return {}
@@ -62,26 +98,23 @@ def read_truth(path: str | Path, ids: Sequence[str] | None = None) -> TruthTrack
         raise RecordingError(f'{path}: no such recording')
     samples: dict[str, dict[int, tuple[float, float, float]]] = {}
     try:
-        with open(path, 'rb') as stream:
-            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-            summary = reader.get_summary()
-            channels = summary.channels.values() if summary else []
-            topics = [c.topic for c in channels if c.topic.endswith('/truth')]
-            decoder = DecoderFactory()
-            for schema, channel, message in reader.iter_messages(topics=topics or None):
-                if not channel.topic.endswith('/truth'):
-                    continue
-                aircraft_id = channel.topic.strip('/').split('/')[0]
-                sample = decode_odometry_position(message.data)
-                if sample is None:  # not little-endian CDR: decode it in full
-                    decode = decoder.decoder_for(channel.message_encoding, schema)
-                    if decode is None:
-                        raise RecordingError(f'{path}: {channel.topic}: cannot decode '
-                                             f'{channel.message_encoding}')
-                    odometry = decode(message.data)
-                    stamp, p = odometry.header.stamp, odometry.pose.pose.position
-                    sample = (stamp.sec * 1_000_000_000 + stamp.nanosec, (p.x, p.y, p.z))
-                samples.setdefault(aircraft_id, {})[sample[0]] = sample[1]
+        topics = _topics(path, lambda topic: topic.endswith('/truth'))
+        decoder = DecoderFactory()
+        for schema, channel, message in _records(path, 'iter_messages',
+                                                 topics=topics or None):
+            if not channel.topic.endswith('/truth'):
+                continue
+            aircraft_id = channel.topic.strip('/').split('/')[0]
+            sample = decode_odometry_position(message.data)
+            if sample is None:  # not little-endian CDR: decode it in full
+                decode = decoder.decoder_for(channel.message_encoding, schema)
+                if decode is None:
+                    raise RecordingError(f'{path}: {channel.topic}: cannot decode '
+                                         f'{channel.message_encoding}')
+                odometry = decode(message.data)
+                stamp, p = odometry.header.stamp, odometry.pose.pose.position
+                sample = (stamp.sec * 1_000_000_000 + stamp.nanosec, (p.x, p.y, p.z))
+            samples.setdefault(aircraft_id, {})[sample[0]] = sample[1]
     except Exception as error:  # mcap raises several types for a damaged file
         raise RecordingError(f'{path}: cannot read the recording: {error}') from None
     if ids is None:
@@ -127,11 +160,10 @@ def wall_time_span(path: str | Path) -> float:
         if document.get('event') == 'finished' and 'wall_time' in document:
             return float(document['wall_time'])
     first = last = None
-    with open(path, 'rb') as stream:
-        for _, _, message in make_reader(stream).iter_messages():
-            first = message.publish_time if first is None else min(first, message.publish_time)
-            last = message.publish_time if last is None else max(last, message.publish_time)
-    return 0.0 if first is None else (last - first) / 1e9  # type: ignore[operator]  # last is set with first
+    for _, _, message in _records(path, 'iter_messages'):
+        first = message.publish_time if first is None else min(first, message.publish_time)
+        last = message.publish_time if last is None else max(last, message.publish_time)
+    return 0.0 if first is None or last is None else (last - first) / 1e9
 
 
 EVENTS_TOPIC = '/avoidance/events'  # std_msgs/String, one JSON event (activation, recovery...)
@@ -150,19 +182,21 @@ def read_json_topics(path: str | Path,
                      wanted: Callable[[str], bool]) -> list[tuple[str, Any]]:
     """Return [(topic, JSON document)] of the String topics `wanted(topic)` accepts."""
     documents: list[tuple[str, Any]] = []
-    with open(path, 'rb') as stream:
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        summary = reader.get_summary()
-        topics = [c.topic for c in summary.channels.values()] if summary else []
-        topics = sorted({t for t in topics if wanted(t)})
-        if not topics:
-            return documents
-        for _, channel, _, message in reader.iter_decoded_messages(topics=topics):
-            try:
-                documents.append((channel.topic, json.loads(message.data)))
-            except ValueError:
-                continue  # not JSON: not ours
-    return documents
+    topics = _topics(path, wanted)
+    if topics == []:
+        return documents
+    decoder = DecoderFactory()
+    # With a summary only the wanted topics are read; a recording cut short is read whole.
+    for schema, channel, message in _records(path, 'iter_messages', topics=topics):
+        if not wanted(channel.topic):
+            continue
+        decode = decoder.decoder_for(channel.message_encoding, schema)
+        try:
+            documents.append((channel.topic, json.loads(decode(message.data).data)
+                              if decode is not None else None))
+        except (ValueError, AttributeError):
+            continue  # not JSON, not a String: not ours
+    return [(topic, document) for topic, document in documents if document is not None]
 
 
 def summarise(path: str | Path, tracks: TruthTracks | None = None) -> dict[str, Any]:
@@ -202,10 +236,14 @@ def summarise(path: str | Path, tracks: TruthTracks | None = None) -> dict[str, 
 
 def count_messages(path: str | Path, wanted: Callable[[str], bool]) -> int:
     """Return how many messages the topics `wanted(topic)` accepts hold in a recording."""
-    with open(path, 'rb') as stream:
-        summary = make_reader(stream).get_summary()
+    try:
+        with open(path, 'rb') as stream:
+            summary = make_reader(stream).get_summary()
+    except Exception:  # a recording cut short: count what it holds
+        summary = None
     if summary is None or summary.statistics is None:
-        return 0
+        return sum(1 for _, channel, _ in _records(path, 'iter_messages')
+                   if wanted(channel.topic))
     counts = summary.statistics.channel_message_counts
     return int(sum(counts.get(cid, 0) for cid, channel in summary.channels.items()
                    if wanted(channel.topic)))

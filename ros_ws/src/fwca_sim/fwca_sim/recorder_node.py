@@ -39,7 +39,7 @@ STAMPED_TYPES = {
     'geometry_msgs/msg/PoseStamped', 'fwca_msgs/msg/AircraftState',
     'fwca_msgs/msg/AircraftCommand', 'fwca_msgs/msg/Tick', 'fwca_msgs/msg/DatalinkMessage',
     'fwca_msgs/msg/MissedDeadline'}
-
+RECORDER_CHUNK_BYTES = 256 * 1024  # about a second of an eight-aircraft run
 
 class LiveView:
     """The recorded topics served live over the Foxglove WebSocket protocol (foxglove-sdk).
@@ -113,7 +113,10 @@ class RecorderNode(Node):
         self.stats_recorded = set()
         self.stats_channels = {}  # channel id -> agent id of each /<id>/datalink/stats
         self.stream = open(output, 'wb')
-        self.writer = Writer(self.stream, compression=CompressionType.ZSTD)
+        # Small chunks: a recorder killed mid-run loses only its last unwritten chunk, and the
+        # rest reads (fwca_core.recording reads a file cut short from its start).
+        self.writer = Writer(self.stream, compression=CompressionType.ZSTD,
+                             chunk_size=RECORDER_CHUNK_BYTES)
         self.writer.start(profile='ros2', library='fwca recorder')
         document = json.loads(metadata)
         self.writer.add_metadata(RUN_METADATA,
