@@ -463,8 +463,10 @@ def test_foxglove_live_view_serves_the_running_graph(tmp_path, graph_env):
     from tornado.ioloop import IOLoop
     from tornado.websocket import websocket_connect
 
-    run = subprocess.Popen(CLI + ['run', 'head_on', '--mode', 'realtime', '--foxglove', '0',
-                                  '--out', str(tmp_path)], env=graph_env,
+    # Lockstep with a per-tick delay: the flight lasts long enough for a client that connects
+    # late on a loaded machine (a realtime 12 s flight could end before it subscribed).
+    run = subprocess.Popen(CLI + ['run', 'head_on', '--agent-param', 'debug_tick_delay=0.1',
+                                  '--foxglove', '0', '--out', str(tmp_path)], env=graph_env,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     port_file = tmp_path / 'run.mcap.foxglove'
     try:
