@@ -4,11 +4,9 @@ import json
 import re
 
 from mcap.reader import make_reader
-from test_graph import fwca, kill_mid_run
+from test_graph import fwca, kill_mid_run, killed_run_stops_cleanly
 
-from fwca_core.recording import summarise
 from fwca_sim.convert import peek_datalink_epoch
-from fwca_sim.faults import alive
 
 
 def test_a_killed_world_stops_every_process_and_leaves_a_readable_recording(tmp_path,
@@ -17,12 +15,8 @@ def test_a_killed_world_stops_every_process_and_leaves_a_readable_recording(tmp_
 
     The recorder is stopped cleanly, so the recording reads up to the moment of the kill.
     """
-    code, stderr, children, out = kill_mid_run(tmp_path, graph_env, 'fwca_sim/world')
-    assert code == 1
+    stderr, out = killed_run_stops_cleanly(tmp_path, graph_env, 'fwca_sim/world', 'world')
     assert 'the world process exited with code -9' in stderr
-    assert not [p for p in children if alive(p)]
-    partial = summarise(out / 'run.mcap')
-    assert partial['completed'] is False and 0.0 < partial['sim_time'] < 10.0
     assert (out / 'summary.json').exists()
 
 
@@ -31,12 +25,8 @@ def test_a_killed_recorder_fails_the_run_with_a_message_naming_it(tmp_path, grap
 
     Its file has no summary and ends in a torn chunk; what it wrote before reads all the same.
     """
-    code, stderr, children, out = kill_mid_run(tmp_path, graph_env, 'fwca_sim/recorder')
-    assert code == 1
+    stderr, _ = killed_run_stops_cleanly(tmp_path, graph_env, 'fwca_sim/recorder', 'recorder')
     assert 'the recorder process exited with code -9' in stderr
-    assert not [p for p in children if alive(p)]
-    partial = summarise(out / 'run.mcap')
-    assert partial['completed'] is False and 0.0 < partial['sim_time'] < 10.0
     assert 'the recording up to the failure is' in stderr
 
 

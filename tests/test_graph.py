@@ -207,17 +207,26 @@ def kill_mid_run(tmp_path, env, marker, run_args=('four_aircraft', '--mode', 're
     return faults.kill_mid_run(CLI, run_args, tmp_path / 'killed', marker, env)
 
 
+def killed_run_stops_cleanly(tmp_path, env, marker, process):
+    """Kill one process mid-run and check the run stopped cleanly; return (stderr, folder).
+
+    It names the process, exits 1 and leaves no process; the recording reads up to that moment.
+    """
+    code, stderr, children, out = kill_mid_run(tmp_path, env, marker)
+    assert code == 1
+    assert f'the {process} process exited' in stderr
+    assert not [p for p in children if faults.alive(p)]
+    partial = summarise(out / 'run.mcap')
+    assert partial['completed'] is False and 0.0 < partial['sim_time'] < 10.0
+    return stderr, out
+
+
 def test_a_dying_agent_stops_the_run_cleanly(tmp_path, graph_env):
     """Four agent processes; kill one mid-run: the run names it, exits 1, leaves no process.
 
     The recording up to that moment is readable.
     """
-    code, stderr, children, out = kill_mid_run(tmp_path, graph_env, "id:='C'")
-    assert code == 1
-    assert 'the agent_C process exited' in stderr
-    assert not [p for p in children if faults.alive(p)]
-    partial = summarise(out / 'run.mcap')
-    assert partial['completed'] is False and 0.0 < partial['sim_time'] < 10.0
+    killed_run_stops_cleanly(tmp_path, graph_env, "id:='C'", 'agent_C')
 
 
 def test_realtime_keeps_pace_and_reports_missed_deadlines(tmp_path, graph_env):

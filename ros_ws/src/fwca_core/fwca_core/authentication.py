@@ -220,10 +220,16 @@ class Verifier:
             return 'replayed'
         return None
 
-    def counts(self, enabled: bool = True) -> dict:
+    def counts(self) -> dict:
         """Return the counts as summary.json's `authentication` block has them."""
-        return {'enabled': enabled, 'verified': self.verified,
+        return {'enabled': True, 'verified': self.verified,
                 'dropped': sum(self.drops.values()), 'dropped_by_reason': dict(self.drops)}
+
+
+def disabled_counts() -> dict:
+    """Return the `authentication` block of a receiver that checks nothing."""
+    return {'enabled': False, 'verified': 0, 'dropped': 0,
+            'dropped_by_reason': dict.fromkeys(VERDICTS, 0)}
 
 
 def total_authentication(blocks: Iterable[Mapping]) -> dict | None:

@@ -273,6 +273,7 @@ def _place_labels(fig, ax, labels, obstacles=()):
     placed = np.array([(px - marker, py - marker, px + marker, py + marker)
                        for px, py in (ax.transData.transform(point) for point in obstacles)],
                       dtype=float).reshape(-1, 4)
+    axes = np.array([(axes_box.x0, axes_box.y0, axes_box.x1, axes_box.y1)])
     directions = [(1, 1), (1, -1), (-1, 1), (-1, -1), (1, 0), (-1, 0), (0, 1), (0, -1)]
     radii = [8, 20, 34, 50, 70, 95, 125, 160, 200]
     for text, (x, y), colour in labels:
@@ -289,7 +290,7 @@ def _place_labels(fig, ax, labels, obstacles=()):
                 bottom = anchor[1] + oy - (height if dy < 0 else 0 if dy > 0 else height / 2)
                 box = Bbox.from_bounds(left, bottom, width, height)
                 overlap = _overlap_with(box, placed)
-                outside = width * height - _overlap_area(box, axes_box)
+                outside = width * height - _overlap_with(box, axes)
                 cost = overlap + 4.0 * outside + 0.01 * radius
                 if cost < best_cost:
                     best, best_cost = (box, ox, oy, dx, dy, radius), cost
@@ -313,12 +314,6 @@ def _overlap_with(box, boxes):
     width = np.minimum(box.x1, boxes[:, 2]) - np.maximum(box.x0, boxes[:, 0])
     height = np.minimum(box.y1, boxes[:, 3]) - np.maximum(box.y0, boxes[:, 1])
     return float(np.sum(np.where((width > 0) & (height > 0), width * height, 0.0)))
-
-
-def _overlap_area(a, b):
-    width = min(a.x1, b.x1) - max(a.x0, b.x0)
-    height = min(a.y1, b.y1) - max(a.y0, b.y0)
-    return width * height if width > 0 and height > 0 else 0.0
 
 
 ZOOM_FACTOR = 4.0  # the top view adds a zoom panel when the maneuvers span under 1/4 of it

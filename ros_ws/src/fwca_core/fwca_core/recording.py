@@ -33,25 +33,22 @@ class TruthTracks:
     positions: np.ndarray
 
 
-def _records(path: str | Path, method: str, decoded: bool = False, **options: Any) -> list:
+def _records(path: str | Path, method: str, **options: Any) -> list:
     """Return the records `reader.<method>(**options)` yields, as a list.
 
     A recording cut short (its writer was killed: no summary, no footer, a torn last chunk) is
     read again from its start with a streaming reader, and what it held up to the cut is kept.
     """
-    factories = [DecoderFactory()] if decoded else []
     with open(path, 'rb') as stream:
         try:
-            return list(getattr(make_reader(stream, decoder_factories=factories),
-                                method)(**options))
+            return list(getattr(make_reader(stream), method)(**options))
         except Exception:  # mcap raises several types for a damaged file
             stream.seek(0)
         records: list = []
         if method != 'iter_metadata':
             options = {**options, 'log_time_order': False}  # as written: it may end mid-file
         try:
-            for record in getattr(NonSeekingReader(stream, decoder_factories=factories),
-                                  method)(**options):
+            for record in getattr(NonSeekingReader(stream), method)(**options):
                 records.append(record)
         except Exception:
             if not records:
@@ -191,12 +188,13 @@ def read_json_topics(path: str | Path,
         if not wanted(channel.topic):
             continue
         decode = decoder.decoder_for(channel.message_encoding, schema)
+        if decode is None:
+            continue
         try:
-            documents.append((channel.topic, json.loads(decode(message.data).data)
-                              if decode is not None else None))
+            documents.append((channel.topic, json.loads(decode(message.data).data)))
         except (ValueError, AttributeError):
             continue  # not JSON, not a String: not ours
-    return [(topic, document) for topic, document in documents if document is not None]
+    return documents
 
 
 def summarise(path: str | Path, tracks: TruthTracks | None = None) -> dict[str, Any]:

@@ -48,7 +48,13 @@ from fwca_core.algorithm_config import (
     ManeuverStyle,
     with_scenario_surveillance,
 )
-from fwca_core.authentication import load_keystore, load_signing_key, Signer, Verifier
+from fwca_core.authentication import (
+    disabled_counts,
+    load_keystore,
+    load_signing_key,
+    Signer,
+    Verifier,
+)
 from fwca_core.datalink import channel_config_for, DatalinkChannel
 from fwca_core.errors import ConfigError
 from fwca_core.parameters import parameter_specs
@@ -69,7 +75,6 @@ from .convert import (
     MalformedMessageError,
     ordinal,
     own_state_of,
-    peek_datalink,
     peek_datalink_epoch,
     picture_of,
     sign_datalink,
@@ -290,13 +295,6 @@ class AgentNode(Node):
         if self.books_closed:
             return  # the counts are published: nothing heard now can change them
         self.datalink_received += 1
-        if self.debug_lose_every and self.datalink_received % self.debug_lose_every == 0:
-            try:
-                if peek_datalink(raw)[1] != self.aircraft_id:
-                    self.debug_losses += 1
-                    return  # lost in the transport (test hook)
-            except MalformedMessageError:
-                pass
         try:
             stamp, sender, epoch, number, position = peek_datalink_epoch(raw)
         except MalformedMessageError as error:
@@ -304,6 +302,9 @@ class AgentNode(Node):
             return
         if sender == self.aircraft_id:
             return  # DDS hands a node its own messages too
+        if self.debug_lose_every and self.datalink_received % self.debug_lose_every == 0:
+            self.debug_losses += 1
+            return  # lost in the transport (test hook)
         sequence = ordinal(epoch, number)
         if self.verifier is not None and sender in self.contiguous:
             # Before the lockstep accounting: a forged sequence number must not count as heard.
@@ -605,7 +606,7 @@ class AgentNode(Node):
         """Publish this receiver's datalink counts (summary.json adds them up)."""
         counts = self.receiver.counts()
         counts['authentication'] = (self.verifier.counts() if self.verifier is not None
-                                    else Verifier({}).counts(enabled=False))
+                                    else disabled_counts())
         counts['transport'] = {'lost': self.transport_lost}
         self.stats_pub.publish(String(data=json.dumps(counts)))
 
