@@ -11,7 +11,7 @@ import shutil
 import pytest
 
 from fwca_core import paths
-from fwca_core.airframe import ConfigError
+from fwca_core.airframe import ConfigError, Mismatch
 from fwca_core.scenario import (
     AircraftSpec,
     DatalinkConfig,
@@ -22,6 +22,8 @@ from fwca_core.scenario import (
     ScenarioError,
     ScriptedEvent,
 )
+from fwca_core.surveillance import SurveillanceConfig
+from fwca_core.wind import Gust, TurbulenceConfig, WindConfig
 
 BAD_DIR = Path(__file__).resolve().parent / 'data' / 'bad_scenarios'
 BAD_FILES = sorted(BAD_DIR.glob('*.yaml'))
@@ -178,6 +180,36 @@ def test_every_field_is_read():
     assert all(isinstance(c, float) for c in a.position_enu)
 
 
+def test_the_air_and_the_surveillance_are_read():
+    """wind, surveillance and mismatch reach the dataclasses; without them: calm, nominal."""
+    plain = scenario_from_dict(valid(), 'valid.yaml')
+    assert plain.wind.calm and plain.wind == WindConfig()
+    assert plain.surveillance == SurveillanceConfig() and not plain.surveillance.tracked
+    assert plain.aircraft[0].mismatch.none
+    document = valid(wind={'speed': 8, 'direction': 270, 'vertical': 0.5,
+                           'turbulence': {'sigma_u': 1, 'sigma_v': 2, 'sigma_w': 3},
+                           'gusts': [{'t': 2, 'duration': 1.5, 'speed': 5, 'direction': 90,
+                                      'vertical': -1}]},
+                     surveillance={'noise': 15, 'velocity_noise': 1, 'rate': 1,
+                                   'navigation_noise': 3})
+    document['aircraft'][1]['mismatch'] = {'mass': 0.1, 'thrust': -0.1, 'drag': 0.2,
+                                           'lift': -0.05}
+    scenario = scenario_from_dict(document, 'air.yaml')
+    assert scenario.wind == WindConfig(
+        speed=8.0, direction_deg=270.0, vertical=0.5,
+        turbulence=TurbulenceConfig(sigmas=(1.0, 2.0, 3.0)),
+        gusts=(Gust(t=2.0, duration=1.5, speed=5.0, direction_deg=90.0, vertical=-1.0),))
+    assert scenario.surveillance == SurveillanceConfig(noise=15.0, velocity_noise=1.0,
+                                                       rate=1.0, navigation_noise=3.0)
+    assert scenario.surveillance_noise == 15.0
+    assert scenario.aircraft[1].mismatch == Mismatch(mass=0.1, thrust=-0.1, drag=0.2,
+                                                     lift=-0.05)
+    levels = [scenario_from_dict(valid(wind={'turbulence': level}), 'l.yaml').wind.turbulence
+              for level in ('none', 'light', 'moderate', 'severe')]
+    assert levels == [None] + [TurbulenceConfig(level=level)
+                               for level in ('light', 'moderate', 'severe')]
+
+
 def test_boundaries_that_are_accepted():
     """Closed ends of the ranges are valid values."""
     document = valid(dsd=0, datalink={'latency': 0, 'jitter': 0, 'loss': 1, 'seed': 2 ** 63 - 1})
@@ -240,6 +272,29 @@ def test_dataclasses_are_frozen():
      "aircraft[1].events[0]: must be a mapping, got 'turn' (a string)"),
     (with_aircraft(1, events=[{'t': 1, 'heading': 360}]),
      'aircraft[1].events[0].heading: must be in [0, 360) deg, got 360'),
+    (valid(wind={'speed': -1}), 'test.yaml: wind.speed: must be >= 0, got -1'),
+    (valid(wind={'direction': 360}), 'test.yaml: wind.direction: must be in [0, 360) deg'),
+    (valid(wind={'gale': 1}), 'test.yaml: wind.gale: unknown key'),
+    (valid(wind={'turbulence': 'strong'}),
+     'test.yaml: wind.turbulence: must be none, light, moderate, severe or a mapping'),
+    (valid(wind={'turbulence': {'sigma_u': 1, 'sigma_v': 1}}),
+     'test.yaml: wind.turbulence.sigma_w: required key is missing'),
+    (valid(wind={'turbulence': {'sigma_u': 1, 'sigma_v': -1, 'sigma_w': 1}}),
+     'test.yaml: wind.turbulence.sigma_v: must be >= 0, got -1'),
+    (valid(wind={'gusts': [{'t': 1, 'duration': 0}]}),
+     'test.yaml: wind.gusts[0].duration: must be > 0, got 0'),
+    (valid(wind={'gusts': [{'duration': 1}]}), 'test.yaml: wind.gusts[0].t: required key'),
+    (valid(surveillance={'rate': 0}), 'test.yaml: surveillance.rate: must be > 0, got 0'),
+    (valid(surveillance={'velocity_noise': -1}),
+     'test.yaml: surveillance.velocity_noise: must be >= 0'),
+    (valid(surveillance={'navigation_noise': 'big'}),
+     "test.yaml: surveillance.navigation_noise: must be a number, got 'big'"),
+    (with_aircraft(1, mismatch={'mass': 0.8}),
+     'test.yaml: aircraft[1].mismatch.mass: must be a fraction between -0.5 and 0.5'),
+    (with_aircraft(1, mismatch={'weight': 0.1}),
+     'test.yaml: aircraft[1].mismatch.weight: unknown key'),
+    (with_aircraft(1, speed=40, mismatch={'mass': 0.5, 'lift': -0.5}),
+     'test.yaml: aircraft[1].speed: 40 m/s is below the stall speed'),
 ])
 def test_single_problem(document, expected):
     """Each of these documents has exactly one problem, reported with file and field."""

@@ -84,6 +84,7 @@ class Airframe:
         """The parameters as a float64 array indexed by the module's `P_*` constants."""
         values = [getattr(self, name) for name in PARAMETER_NAMES]
         values.append(self.induced_drag_factor)
+        values += [0.0] * (PARAMETER_COUNT - P_WIND_NORTH)  # calm air
         return np.array(values, dtype=np.float64)
 
 
@@ -128,8 +129,52 @@ P_AILERON_LIMIT = 35
 P_RUDDER_LIMIT = 36
 P_MAX_SPEED = 37
 P_INDUCED_DRAG_FACTOR = 38  # derived: 1 / (pi e AR)
-PARAMETER_COUNT = 39
+# The air the aircraft flies through, set by the world each step (wind.py); zero in calm air.
+P_WIND_NORTH, P_WIND_EAST, P_WIND_DOWN = 39, 40, 41  # m/s NED: steady wind and gusts
+P_GUST_U, P_GUST_V, P_GUST_W = 42, 43, 44  # m/s body FRD: turbulence
+PARAMETER_COUNT = 45
 assert len(PARAMETER_NAMES) == P_INDUCED_DRAG_FACTOR, 'index constants out of date'
+
+# The parameters each mismatch fraction scales (Mismatch.applied): a heavier aircraft of the same
+# shape is heavier throughout (inertias scale with the mass), and lift and drag scale as curves.
+_MISMATCH_SCALES = {
+    'mass': (P_MASS, P_IXX, P_IYY, P_IZZ, P_IXZ),
+    'thrust': (P_STATIC_THRUST,),
+    'drag': (P_CD0, P_INDUCED_DRAG_FACTOR),
+    'lift': (P_CL0, P_CL_ALPHA, P_CL_Q, P_CL_ELEVATOR, P_CL_MAX, P_CL_MIN),
+}
+MISMATCH_FIELDS = tuple(_MISMATCH_SCALES)
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """How an aircraft's true airframe differs from the nominal its agent predicts with.
+
+    Each field is a fraction (0.1: 10 % more): mass (and the inertias with it), static thrust,
+    drag (CD0 and the induced-drag factor) and lift (every lift coefficient, CLmax included).
+    """
+
+    mass: float = 0.0
+    thrust: float = 0.0
+    drag: float = 0.0
+    lift: float = 0.0
+
+    @property
+    def none(self) -> bool:
+        """True when the true airframe is the nominal one."""
+        return not any(getattr(self, name) for name in MISMATCH_FIELDS)
+
+    def applied(self, vector: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Return a copy of a parameter vector (Airframe.vector) with the fractions applied."""
+        out = np.array(vector, dtype=np.float64)
+        for name, indices in _MISMATCH_SCALES.items():
+            fraction = getattr(self, name)
+            if fraction:
+                out[list(indices)] *= 1.0 + fraction
+        return out
+
+
+NO_MISMATCH = Mismatch()
 
 _LAYOUT = {
     'name': str,

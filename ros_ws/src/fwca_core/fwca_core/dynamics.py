@@ -7,6 +7,12 @@ gravity; Euler's rotational equations with the Ixz product of inertia; quaternio
 loops that a 5 g pull becomes have no singularity. Lift saturates at CLmax / CLmin (stall) and
 thrust at the throttle limits.
 
+Wind: the state's velocity is over the ground (position is its integral), and the aerodynamics
+see the velocity through the air, less the air's own velocity that the parameters carry
+(airframe.P_WIND_* steady wind and gusts in NED, P_GUST_* turbulence in body axes; wind.py).
+Airspeed, alpha, beta and the flight path the autopilot flies are the air's; heading is the
+nose's, so a crosswind drifts a heading hold's track.
+
 Frames inside the core's dynamics: NED for position (north, east, down, m) and FRD body axes
 (forward, right, down). The world converts to ENU/FLU at its edges.
 
@@ -49,6 +55,9 @@ from .airframe import (
     P_CY_BETA,
     P_CY_RUDDER,
     P_ELEVATOR_LIMIT,
+    P_GUST_U,
+    P_GUST_V,
+    P_GUST_W,
     P_INDUCED_DRAG_FACTOR,
     P_IXX,
     P_IXZ,
@@ -59,6 +68,9 @@ from .airframe import (
     P_RUDDER_LIMIT,
     P_STATIC_THRUST,
     P_THRUST_LAPSE_EXPONENT,
+    P_WIND_DOWN,
+    P_WIND_EAST,
+    P_WIND_NORTH,
     P_WING_AREA,
     P_WING_SPAN,
 )
@@ -199,14 +211,21 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
 
     q0, q1, q2, q3 = x[X_Q0], x[X_Q1], x[X_Q2], x[X_Q3]
     rotation = rotation_ned_from_frd(q0, q1, q2, q3)
-    r11, _, _, r21, _, _, r31, r32, r33 = rotation
+    r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation
     bank = 0.0
     heading = 0.0
     if hold or with_outputs:
         bank = bank_of(rotation)
         heading = math.atan2(r21, r11)  # (-pi, pi]: only ever used wrapped, or in the outputs
 
-    bu, bv, bw = x[X_U], x[X_V], x[X_W]
+    # The state's velocity is over the ground; the aerodynamics see it through the air, whose
+    # velocity in body axes is R^T wind + turbulence (exactly zero in calm air, so calm flights
+    # keep their bits).
+    gu, gv, gw = x[X_U], x[X_V], x[X_W]
+    wind_n, wind_e, wind_d = prm[P_WIND_NORTH], prm[P_WIND_EAST], prm[P_WIND_DOWN]
+    bu = gu - (r11 * wind_n + r21 * wind_e + r31 * wind_d + prm[P_GUST_U])
+    bv = gv - (r12 * wind_n + r22 * wind_e + r32 * wind_d + prm[P_GUST_V])
+    bw = gw - (r13 * wind_n + r23 * wind_e + r33 * wind_d + prm[P_GUST_W])
     p, q, r = x[X_P], x[X_Q], x[X_R]
     airspeed = max(math.sqrt(bu * bu + bv * bv + bw * bw), MIN_AIRSPEED)
     alpha = math.atan2(bw, bu)
@@ -217,8 +236,8 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     else:  # purely sideways: alpha is atan2's signed zero or pi
         cos_alpha, sin_alpha = math.cos(alpha), math.sin(alpha)
     beta = math.asin(_clip(bv / airspeed, -1.0, 1.0))
-    v_north, v_east, v_down = ned_from_frd(rotation, bu, bv, bw)
-    sin_flight_path = _clip(-v_down / airspeed, -1.0, 1.0)
+    _, _, air_down = ned_from_frd(rotation, bu, bv, bw)
+    sin_flight_path = _clip(-air_down / airspeed, -1.0, 1.0)  # the flight path through the air
     cos_flight_path = math.sqrt(1.0 - sin_flight_path * sin_flight_path)
     flight_path = 0.0
     if hold or with_outputs:
@@ -371,12 +390,10 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     load_factor = -aero_z / weight
 
     # ---------------- rigid body ----------------
-    dx[X_NORTH] = v_north
-    dx[X_EAST] = v_east
-    dx[X_DOWN] = v_down
-    dx[X_U] = r * bv - q * bw + force_x / mass
-    dx[X_V] = p * bw - r * bu + force_y / mass
-    dx[X_W] = q * bu - p * bv + force_z / mass
+    dx[X_NORTH], dx[X_EAST], dx[X_DOWN] = ned_from_frd(rotation, gu, gv, gw)
+    dx[X_U] = r * gv - q * gw + force_x / mass
+    dx[X_V] = p * gw - r * gu + force_y / mass
+    dx[X_W] = q * gu - p * gv + force_z / mass
     dx[X_Q0] = 0.5 * (-q1 * p - q2 * q - q3 * r)
     dx[X_Q1] = 0.5 * (q0 * p + q2 * r - q3 * q)
     dx[X_Q2] = 0.5 * (q0 * q - q1 * r + q3 * p)

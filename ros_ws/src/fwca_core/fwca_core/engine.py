@@ -87,14 +87,14 @@ class Engine:
         self.algorithm = with_scenario_surveillance(
             algorithm or load_algorithm_config(Path(config_dir) / 'algorithm.yaml'), scenario)
         step = self.algorithm.integration_step_s
-        self.world = World(scenario, config_dir, step)
+        channel_config = channel_config_for(scenario.datalink, self.algorithm, seed=seed,
+                                            latency=latency, jitter=jitter, loss=loss)
+        self.seed = channel_config.seed
+        self.world = World(scenario, config_dir, step, seed=self.seed)
         self.ids = self.world.ids
         self.cooperative = np.array([spec.cooperative for spec in scenario.aircraft])
         self.spans = self.world.params[:, P_WING_SPAN].copy()
         self.dsd = dsd_of(scenario, self.algorithm)
-        channel_config = channel_config_for(scenario.datalink, self.algorithm, seed=seed,
-                                            latency=latency, jitter=jitter, loss=loss)
-        self.seed = channel_config.seed
         self.channel = DatalinkChannel(channel_config)
         self.schedule = Schedule(self.algorithm)
         self.strategy = make_strategy(self.algorithm, strategy)
@@ -106,8 +106,8 @@ class Engine:
         for aircraft_id in members:
             i = self.world.index[aircraft_id]
             self.agents[aircraft_id] = self.strategy.make_agent(
-                AircraftSetup(aircraft_id, self.world.params[i], self.world.cruise_speed[i],
-                              self.spans[i], self.dsd),
+                AircraftSetup(aircraft_id, self.world.nominal_params[i],
+                              self.world.cruise_speed[i], self.spans[i], self.dsd),
                 mailbox=self.receivers.mailbox(aircraft_id))
         self.agent_list = list(self.agents.values())
         if record != 'full':

@@ -15,10 +15,19 @@ import re
 from typing import Any, TYPE_CHECKING
 
 from . import paths
-from .airframe import airframe_path, available_airframes, load_airframe
+from .airframe import (
+    airframe_path,
+    available_airframes,
+    load_airframe,
+    Mismatch,
+    MISMATCH_FIELDS,
+    NO_MISMATCH,
+)
 from .atmosphere import TROPOPAUSE_ALTITUDE
 from .errors import ConfigError
 from .strict_yaml import Checker, describe, fmt, read_yaml, SEQUENCES
+from .surveillance import SurveillanceConfig
+from .wind import CALM, Gust, LEVELS, TurbulenceConfig, WindConfig
 
 if TYPE_CHECKING:
     from .algorithm_config import AlgorithmConfig
@@ -30,11 +39,17 @@ ID_PATTERN = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 MAX_SEED = 2 ** 63 - 1
 
 _TOP_REQUIRED = ('name', 'duration', 'safe_distance', 'aircraft')
-_TOP_OPTIONAL = ('description', 'dsd', 'datalink', 'surveillance')
-_SURVEILLANCE_OPTIONAL = ('noise',)
+_TOP_OPTIONAL = ('description', 'dsd', 'datalink', 'surveillance', 'wind')
+_SURVEILLANCE_OPTIONAL = ('noise', 'velocity_noise', 'rate', 'navigation_noise')
+_WIND_OPTIONAL = ('speed', 'direction', 'vertical', 'turbulence', 'gusts')
+_SIGMA_KEYS = ('sigma_u', 'sigma_v', 'sigma_w')
+_GUST_REQUIRED = ('t', 'duration')
+_GUST_OPTIONAL = ('speed', 'direction', 'vertical')
+MAX_MISMATCH = 0.5  # a true airframe more than 50 % off its nominal is another airframe
 _DATALINK_OPTIONAL = ('latency', 'jitter', 'loss', 'seed')
 _AIRCRAFT_REQUIRED = ('id', 'position', 'heading', 'speed')
-_AIRCRAFT_OPTIONAL = ('type', 'climb_rate', 'pitch', 'bank', 'cooperative', 'events')
+_AIRCRAFT_OPTIONAL = ('type', 'climb_rate', 'pitch', 'bank', 'cooperative', 'events',
+                      'mismatch')
 _EVENT_REQUIRED = ('t', 'heading')
 
 
@@ -71,7 +86,8 @@ class AircraftSpec:
     position_enu: m, (east, north, up); heading_deg: deg clockwise from north; speed: m/s along
     the heading (horizontal); climb_rate: m/s, up positive; pitch_deg: deg or None (not given);
     bank_deg: deg, right wing down positive; cooperative: False for an aircraft with no datalink
-    and no avoidance; events: scripted pilot inputs in increasing time order.
+    and no avoidance; events: scripted pilot inputs in increasing time order; mismatch: how
+    its true airframe differs from the nominal its agent predicts with. `speed` is airspeed.
     """
 
     id: str  # noqa: A003 - the contract's field name
@@ -84,6 +100,7 @@ class AircraftSpec:
     bank_deg: float = 0.0
     cooperative: bool = True
     events: tuple[ScriptedEvent, ...] = ()
+    mismatch: Mismatch = NO_MISMATCH
 
 
 @dataclass(frozen=True)
@@ -93,7 +110,9 @@ class Scenario:
     duration: s of simulated time; safe_distance: m, the separation the run is judged by; dsd: m,
     the desired separation distance, or None when the file leaves it to the default (the dsd of
     config/algorithm.yaml); source: the file it came from; surveillance_noise: m, the standard
-    deviation of the surveillance position noise, or None for config/algorithm.yaml's.
+    deviation of the surveillance position noise, or None for config/algorithm.yaml's;
+    surveillance: the whole surveillance section (its noise is surveillance_noise); wind: the
+    air the aircraft fly through.
     """
 
     name: str
@@ -105,6 +124,8 @@ class Scenario:
     aircraft: tuple[AircraftSpec, ...]
     source: Path
     surveillance_noise: float | None = None
+    surveillance: SurveillanceConfig = SurveillanceConfig()
+    wind: WindConfig = CALM
 
     @property
     def aircraft_ids(self) -> tuple[str, ...]:
@@ -189,23 +210,129 @@ class _Checker(Checker):
         if doc.get('dsd') is not None:
             dsd = self.at_least(self.number(doc['dsd'], 'dsd'), 'dsd', 0.0, strict=False)
         datalink = self.datalink(doc['datalink']) if 'datalink' in doc else DatalinkConfig()
-        surveillance_noise = self.surveillance(doc['surveillance']) \
-            if 'surveillance' in doc else None
+        surveillance = self.surveillance(doc['surveillance']) \
+            if 'surveillance' in doc else SurveillanceConfig()
+        wind = self.wind(doc['wind']) if 'wind' in doc else CALM
         aircraft = self.aircraft_list(doc['aircraft'], duration) if 'aircraft' in doc else None
         if self.problems:
             return None
         return Scenario(name=name, description=description, duration=duration,
                         safe_distance=safe_distance, dsd=dsd, datalink=datalink,
                         aircraft=aircraft, source=source,
-                        surveillance_noise=surveillance_noise)
+                        surveillance_noise=surveillance.noise, surveillance=surveillance,
+                        wind=wind)
+
+    def non_negative(self, doc, key, prefix):
+        """Return doc[key] checked as a number >= 0, or None (reported)."""
+        field = f'{prefix}.{key}'
+        return self.at_least(self.number(doc[key], field), field, 0.0, strict=False)
 
     def surveillance(self, value):
-        """Check the surveillance section; return its noise, m, or None."""
+        """Check the surveillance section; return a SurveillanceConfig (None after a problem)."""
         doc = self.mapping(value, 'surveillance', (), _SURVEILLANCE_OPTIONAL)
-        if doc is None or 'noise' not in doc:
+        if doc is None:
             return None
-        return self.at_least(self.number(doc['noise'], 'surveillance.noise'),
-                             'surveillance.noise', 0.0, strict=False)
+        values = {key: self.non_negative(doc, key, 'surveillance')
+                  for key in ('noise', 'velocity_noise', 'navigation_noise') if key in doc}
+        if 'rate' in doc:
+            values['rate'] = self.at_least(self.number(doc['rate'], 'surveillance.rate'),
+                                           'surveillance.rate', 0.0, strict=True)
+        if any(v is None for v in values.values()):
+            return None
+        return SurveillanceConfig(**values)
+
+    def wind(self, value):
+        """Check the wind section; return a WindConfig (None after a problem)."""
+        doc = self.mapping(value, 'wind', (), _WIND_OPTIONAL)
+        if doc is None:
+            return None
+        values = {}
+        if 'speed' in doc:
+            values['speed'] = self.non_negative(doc, 'speed', 'wind')
+        if 'direction' in doc:
+            values['direction_deg'] = self.angle(
+                self.number(doc['direction'], 'wind.direction'), 'wind.direction', 0.0, 360.0,
+                closed_low=True)
+        if 'vertical' in doc:
+            values['vertical'] = self.number(doc['vertical'], 'wind.vertical')
+        if 'turbulence' in doc:
+            values['turbulence'] = self.turbulence(doc['turbulence'])
+            if values['turbulence'] is False:
+                return None
+        if 'gusts' in doc:
+            values['gusts'] = self.gusts(doc['gusts'])
+        if any(v is None for key, v in values.items() if key != 'turbulence'):
+            return None
+        return WindConfig(**values)
+
+    def turbulence(self, value):
+        """Return a TurbulenceConfig, None for 'none', or False after a problem."""
+        if isinstance(value, str):
+            if value == 'none':
+                return None
+            if value in LEVELS:
+                return TurbulenceConfig(level=value)
+            self.report('wind.turbulence', f'must be none, {", ".join(LEVELS)} or a mapping '
+                                           f'{{{", ".join(_SIGMA_KEYS)}}} in m/s, got {value!r}')
+            return False
+        doc = self.mapping(value, 'wind.turbulence', _SIGMA_KEYS, ())
+        if doc is None or any(key not in doc for key in _SIGMA_KEYS):
+            return False
+        sigmas = tuple(self.non_negative(doc, key, 'wind.turbulence') for key in _SIGMA_KEYS)
+        if any(s is None for s in sigmas):
+            return False
+        return TurbulenceConfig(sigmas=sigmas)
+
+    def gusts(self, value):
+        """Return the tuple of Gusts of wind.gusts, or None after a problem."""
+        if not isinstance(value, SEQUENCES):
+            self.report('wind.gusts', f'must be a list of {{t, duration, speed, direction, '
+                                      f'vertical}} gusts, got {describe(value)}')
+            return None
+        gusts, ok = [], True
+        for index, entry in enumerate(value):
+            where = f'wind.gusts[{index}]'
+            doc = self.mapping(entry, where, _GUST_REQUIRED, _GUST_OPTIONAL)
+            if doc is None or any(key not in doc for key in _GUST_REQUIRED):
+                ok = False
+                continue
+            values = {'t': self.non_negative(doc, 't', where),
+                      'duration': self.at_least(self.number(doc['duration'], f'{where}.duration'),
+                                                f'{where}.duration', 0.0, strict=True)}
+            if 'speed' in doc:
+                values['speed'] = self.non_negative(doc, 'speed', where)
+            if 'direction' in doc:
+                values['direction_deg'] = self.angle(
+                    self.number(doc['direction'], f'{where}.direction'), f'{where}.direction',
+                    0.0, 360.0, closed_low=True)
+            if 'vertical' in doc:
+                values['vertical'] = self.number(doc['vertical'], f'{where}.vertical')
+            if any(v is None for v in values.values()):
+                ok = False
+                continue
+            gusts.append(Gust(**values))
+        return tuple(gusts) if ok else None
+
+    def mismatch(self, value, prefix):
+        """Return an aircraft's Mismatch, or None after a problem."""
+        doc = self.mapping(value, prefix, (), MISMATCH_FIELDS)
+        if doc is None:
+            return None
+        values = {}
+        for key in MISMATCH_FIELDS:
+            if key not in doc:
+                continue
+            field = f'{prefix}.{key}'
+            fraction = self.number(doc[key], field)
+            if fraction is not None and not -MAX_MISMATCH <= fraction <= MAX_MISMATCH:
+                self.report(field, f'must be a fraction between {-MAX_MISMATCH:g} and '
+                                   f'{MAX_MISMATCH:g} (0.1: 10 % more than nominal), got '
+                                   f'{fmt(fraction)}')
+                fraction = None
+            values[key] = fraction
+        if any(v is None for v in values.values()):
+            return None
+        return Mismatch(**values)
 
     def datalink(self, value):
         doc = self.mapping(value, 'datalink', (), _DATALINK_OPTIONAL)
@@ -354,9 +481,6 @@ class _Checker(Checker):
                         f'|climb_rate| ({fmt(abs(climb_rate))} m/s) must be less than speed '
                         f'({fmt(speed)} m/s): a flight path of 45 deg or steeper')
             ok = False
-        elif speed is not None and climb_rate is not None and airframe is not None \
-                and position is not None:
-            ok &= self.flyable(speed, climb_rate, position[2], airframe, field('speed'))
 
         cooperative = True
         if 'cooperative' in doc:
@@ -369,13 +493,20 @@ class _Checker(Checker):
         events = self.events(doc['events'], field('events'), duration) if 'events' in doc \
             else ()
         ok &= events is not None
+        mismatch = self.mismatch(doc['mismatch'], field('mismatch')) if 'mismatch' in doc \
+            else NO_MISMATCH
+        ok &= mismatch is not None
+        if speed is not None and climb_rate is not None and airframe is not None \
+                and position is not None and abs(climb_rate) < speed and mismatch is not None:
+            ok &= self.flyable(speed, climb_rate, position[2], airframe, field('speed'),
+                               mismatch)
 
         if not ok:
             return None
         return AircraftSpec(id=ident, type=airframe_type, position_enu=position,
                             heading_deg=heading, speed=speed, climb_rate=climb_rate,
                             pitch_deg=pitch, bank_deg=bank, cooperative=cooperative,
-                            events=events)
+                            events=events, mismatch=mismatch)
 
     def position(self, value, field):
         if not isinstance(value, SEQUENCES) or len(value) != 3:
@@ -397,13 +528,15 @@ class _Checker(Checker):
             return None
         return tuple(coordinates)
 
-    def flyable(self, speed, climb_rate, altitude, airframe, field):
-        """Check the airspeed against the airframe's 1 g stall speed and maximum speed."""
+    def flyable(self, speed, climb_rate, altitude, airframe, field, mismatch=NO_MISMATCH):
+        """Check the airspeed against the true airframe's 1 g stall speed and maximum speed."""
         airspeed = math.hypot(speed, climb_rate)
         said = f'{fmt(speed)} m/s' if climb_rate == 0.0 else \
             f'airspeed {airspeed:.1f} m/s (speed {fmt(speed)} m/s, climb_rate ' \
             f'{fmt(climb_rate)} m/s)'
-        stall = airframe.stall_speed(altitude)
+        # V_stall ~ sqrt(m / CLmax): the true airframe's, with its mismatch
+        stall = airframe.stall_speed(altitude) * math.sqrt((1.0 + mismatch.mass)
+                                                           / (1.0 + mismatch.lift))
         if airspeed < stall:
             self.report(field, f'{said} is below the stall speed of {airframe.name} at '
                                f'{fmt(altitude)} m ({stall:.1f} m/s at 1 g)')

@@ -6,11 +6,34 @@ picture like a radar track.
 """
 
 from collections.abc import Iterable
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .draws import normals, stable_id_key
+
+
+@dataclass(frozen=True)
+class SurveillanceConfig:
+    """A scenario's surveillance section.
+
+    noise: m, position noise of each report per axis (None: config/algorithm.yaml's);
+    velocity_noise: m/s per axis; rate: Hz, reports per second (None: a fresh report at every
+    agent cycle, as before); navigation_noise: m per axis, each aircraft's own position error
+    (GNSS-like), which its datalink trajectories start from.
+    """
+
+    noise: float | None = None
+    velocity_noise: float = 0.0
+    rate: float | None = None
+    navigation_noise: float = 0.0
+
+    @property
+    def tracked(self) -> bool:
+        """True when agents track reports (a rate or a velocity noise), not see each picture."""
+        return self.rate is not None or self.velocity_noise > 0.0
+
 
 NOISE_STREAMS = (3, 4)  # the noise's Box-Muller radius and angle (draws.py lists every stream)
 

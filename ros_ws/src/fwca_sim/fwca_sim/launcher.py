@@ -55,7 +55,7 @@ def graph_plan(scenario, config_dir, agents, world_mode, rate, recording, metada
     plan.append(NodePlan('world', 'world', {
         'scenario_file': str(scenario.source), 'config_dir': str(config_dir),
         'real_time_factor': rate, 'wait_for_subscribers': 1, 'mode': world_mode,
-        'agents': list(agents) or ['']}))
+        'agents': list(agents) or [''], 'seed': (agent_overrides or {}).get('seed', -1)}))
     # As rosbag2 keeps the distro and what was recorded: the recording says how it was made.
     recorder_metadata = {**metadata, 'ros_distro': os.environ.get('ROS_DISTRO', 'jazzy'),
                          'rmw_implementation': os.environ.get('RMW_IMPLEMENTATION',

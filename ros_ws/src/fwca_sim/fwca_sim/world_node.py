@@ -79,7 +79,8 @@ class WorldNode(Node):
         if step <= 0.0:
             step = algorithm.integration_step_s
         self.schedule = Schedule(dataclasses.replace(algorithm, integration_step_s=step))
-        self.world = World(self.scenario, config, step)
+        seed = self._declare('seed', -1, "seed of the turbulence draws; -1: the scenario's")
+        self.world = World(self.scenario, config, step, seed=None if seed < 0 else seed)
         self.steps_per_sample = max(1, round(1.0 / (truth_rate * step)))
         self.total_steps = round(self.scenario.duration / step)
         self.clock_pub = self._publisher(Clock, topics.CLOCK)
