@@ -170,6 +170,19 @@ def test_lossy_late_datalink_keeps_separation_through_the_graph(name, tmp_path, 
         engine_summary(name, latency=0.1, loss=0.2, seed=5))
 
 
+def test_rough_air_flies_the_same_through_the_graph(tmp_path, graph_env):
+    """Turbulence, gusts, tracked surveillance, navigation error, mismatch: the engine's run.
+
+    The world process draws the same gusts as the engine's world, and every agent process
+    filters the same reports, so the graph's summary equals the engine's; another seed gives
+    other gusts and another flight.
+    """
+    fwca(['run', 'rough_air', '--seed', '3', '--out', str(tmp_path)], graph_env)
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    assert comparable(summary) == comparable(engine_summary('rough_air', seed=3))
+    assert comparable(summary) != comparable(engine_summary('rough_air', seed=4))
+
+
 def test_baseline_through_the_graph_loses_separation(tmp_path, graph_env):
     """--no-ca: no agents, the scenario's real conflict, the same minima as the world alone."""
     for name in PAPER_SCENARIOS:

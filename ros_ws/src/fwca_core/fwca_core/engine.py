@@ -32,6 +32,7 @@ from .receiver import ReceiverBank, total_counts
 from .scenario import dsd_of
 from .schedule import Schedule
 from .strategies import AircraftSetup, make_strategy
+from .surveillance import surveillance_of
 from .tick import OwnState, Picture, run_tick
 from .world import World
 
@@ -97,6 +98,7 @@ class Engine:
         self.dsd = dsd_of(scenario, self.algorithm)
         self.channel = DatalinkChannel(channel_config)
         self.schedule = Schedule(self.algorithm)
+        self.surveillance = surveillance_of(scenario.surveillance, self.algorithm, self.seed)
         self.strategy = make_strategy(self.algorithm, strategy)
         members = [a for a, c in zip(self.ids, self.cooperative) if c] if avoidance else []
         # Every agent's reception in one set of arrays (the node's Receiver, per copy); each
@@ -197,8 +199,7 @@ class Engine:
                 if not sampled:
                     position = position_enu(states)
                 self._truth = (position, velocity_enu(states) if velocity is None else velocity)
-                run_tick(tick, due, self.strategy, self.agent_list, self,
-                         self.seed, self.algorithm.surveillance_noise_m)
+                run_tick(tick, due, self.strategy, self.agent_list, self, self.surveillance)
             self.world.advance(1)
             if progress is not None and tick % round(1.0 / self.world.step_size) == 0:
                 progress(now)

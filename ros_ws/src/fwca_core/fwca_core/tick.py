@@ -4,9 +4,10 @@
 `agent` node and tools/bench_core all call it with their own Transport:
 
   1. `transport.deliver(tick)`: datalink copies due by now go into the agents' mailboxes;
-  2. if a module is due: `transport.observe(tick)` gives what the agents may know now, the
-     surveillance Picture of every aircraft and each agent's OwnState, and surveillance noise
-     is applied to the picture (`surveillance_positions`: the same draws on every transport);
+  2. if a module is due: `transport.observe(tick)` gives the truth of the moment, the Picture
+     of every aircraft and each agent's OwnState, and `Surveillance.apply` turns them into what
+     the agents know (noisy reports, tracks, navigation error: the same draws on every
+     transport);
   3. the strategy runs the modules due (`Strategy.run_modules`, batched over the agents given);
   4. `transport.command(...)` carries out each command and `transport.send(...)` shares each
      outgoing message.
@@ -20,11 +21,10 @@ from typing import Protocol, TYPE_CHECKING
 
 import numpy as np
 
-from .surveillance import surveillance_positions
-
 if TYPE_CHECKING:
     from .flight import AutopilotCommand
     from .strategies.base import Strategy
+    from .surveillance import Surveillance
 
 
 @dataclass
@@ -79,19 +79,18 @@ class Transport(Protocol):
 
 
 def run_tick(tick: int, due: list, strategy: 'Strategy', agents: list, transport: Transport,
-             seed: int, surveillance_noise_m: float) -> None:
+             surveillance: 'Surveillance') -> None:
     """Run one tick (see the module docstring).
 
     :param due: the modules due at this tick (schedule.Schedule.due)
     :param strategy: the strategies.Strategy the agents belong to
-    :param seed: seed of the surveillance noise draws
+    :param surveillance: the transport's surveillance.Surveillance (its reports and tracks)
     """
     transport.deliver(tick)
     if not due or not agents:
         return
     picture, own_states = transport.observe(tick)
-    picture.positions = surveillance_positions(picture.positions, picture.ids, seed, tick,
-                                               surveillance_noise_m)
+    surveillance.apply(tick, picture, own_states)
     commands, outgoing = strategy.run_modules(agents, due, picture, own_states)
     for aircraft_id, command in commands:
         transport.command(aircraft_id, command)

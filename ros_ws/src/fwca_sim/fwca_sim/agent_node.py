@@ -63,6 +63,7 @@ from fwca_core.receiver import Receiver
 from fwca_core.scenario import dsd_of, load_scenario
 from fwca_core.schedule import Schedule
 from fwca_core.strategies import make_strategy, strategy_class, strategy_names
+from fwca_core.surveillance import surveillance_of
 from fwca_core.tick import run_tick
 from fwca_core.warmup import warm_up
 from fwca_core.world import aircraft_setup
@@ -156,6 +157,8 @@ class AgentNode(Node):
             latency=None if latency < 0 else latency, jitter=None if jitter < 0 else jitter,
             loss=None if loss < 0 else loss)
         self.seed = config_of_channel.seed
+        self.surveillance = surveillance_of(self.scenario.surveillance, self.algorithm,
+                                            self.seed)
         channel = DatalinkChannel(config_of_channel)
         dsd = dsd_of(self.scenario, self.algorithm)
         self.strategy = make_strategy(self.algorithm)
@@ -496,8 +499,7 @@ class AgentNode(Node):
         self._stamp = stamp_of(now)
         self._marks = [('start', time.monotonic())]
         due = self.schedule.due(tick) if self._own is not None else []
-        run_tick(tick, due, self.strategy, [self.agent], self, self.seed,
-                 self.algorithm.surveillance_noise_m)
+        run_tick(tick, due, self.strategy, [self.agent], self, self.surveillance)
         self._marks.append(('publish', time.monotonic()))
         self._publish_log()
         self._marks.append(('logs', time.monotonic()))
