@@ -1,4 +1,4 @@
-# expect: aircraft[0].type: unknown airframe 'cessna_172'; available: paper_uav
+# expect: aircraft[0].type: unknown airframe 'cessna_172'; available: aerosonde, paper_uav
 name: bad
 duration: 10.0
 safe_distance: 60.0
