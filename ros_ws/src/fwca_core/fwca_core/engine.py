@@ -26,6 +26,7 @@ import numpy as np
 from . import dynamics as dyn
 from .airframe import P_WING_SPAN
 from .algorithm_config import load_algorithm_config, with_scenario_surveillance
+from .cones import with_calibrated_cones
 from .datalink import channel_config_for, DatalinkChannel
 from .flight import flu_from_frd, position_enu, truth_enu, velocity_enu
 from .receiver import ReceiverBank, total_counts
@@ -99,7 +100,9 @@ class Engine:
         self.channel = DatalinkChannel(channel_config)
         self.schedule = Schedule(self.algorithm)
         self.surveillance = surveillance_of(scenario.surveillance, self.algorithm, self.seed)
-        self.strategy = make_strategy(self.algorithm, strategy)
+        flown = strategy or self.algorithm.strategy
+        self.strategy = make_strategy(
+            with_calibrated_cones(self.algorithm, scenario, flown, config_dir), flown)
         members = [a for a, c in zip(self.ids, self.cooperative) if c] if avoidance else []
         # Every agent's reception in one set of arrays (the node's Receiver, per copy); each
         # agent reads its messages from there.

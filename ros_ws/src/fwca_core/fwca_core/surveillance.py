@@ -78,7 +78,7 @@ def surveillance_positions(positions: NDArray[np.float64], ids: Iterable[str], s
     return positions + noise_m * np.stack(noise, axis=1)
 
 
-def _noise(seed, ids, tick, sigma, streams):
+def axis_noise(seed, ids, tick, sigma, streams):
     """Return (N, 3) Gaussian noise of standard deviation sigma per (aircraft, axis, tick)."""
     keys = np.array([stable_id_key(i) for i in ids], dtype=np.uint64)
     return sigma * np.stack([normals(seed, keys, axis, tick, streams=streams)
@@ -158,13 +158,13 @@ class Surveillance:
                                                   tick, self.noise_m)
                 velocities = picture.velocities
                 if self.config.velocity_noise > 0.0:
-                    velocities = velocities + _noise(self.seed, picture.ids, tick,
+                    velocities = velocities + axis_noise(self.seed, picture.ids, tick,
                                                      self.config.velocity_noise,
                                                      VELOCITY_NOISE_STREAMS)
                 self.tracker.update(picture.time, reported, velocities)
             picture.positions, picture.velocities = self.tracker.tracks(picture.time)
         if self.config.navigation_noise > 0.0:
-            errors = _noise(self.seed, picture.ids, tick, self.config.navigation_noise,
+            errors = axis_noise(self.seed, picture.ids, tick, self.config.navigation_noise,
                             NAVIGATION_NOISE_STREAMS)
             for k, own in enumerate(own_states):
                 own_states[k] = navigated(own, errors[own.index])

@@ -55,6 +55,7 @@ from fwca_core.authentication import (
     Signer,
     Verifier,
 )
+from fwca_core.cones import with_calibrated_cones
 from fwca_core.datalink import channel_config_for, DatalinkChannel
 from fwca_core.errors import ConfigError
 from fwca_core.parameters import parameter_specs
@@ -145,8 +146,11 @@ class AgentNode(Node):
                                  + ', '.join(strategy_names()))
         strategy_class(strategy, 'parameter strategy')  # a clear error for an unknown name
         # The scenario's surveillance section is the default; a ROS parameter overrides it.
-        self.algorithm = self._algorithm_parameters(dataclasses.replace(
-            with_scenario_surveillance(loaded, self.scenario), strategy=strategy))
+        # Strategies but paper fly the cone of the scenario's sky (config/cones.yaml); a
+        # parameter given to this node still wins.
+        self.algorithm = self._algorithm_parameters(with_calibrated_cones(dataclasses.replace(
+            with_scenario_surveillance(loaded, self.scenario), strategy=strategy),
+            self.scenario, strategy, config))
         ids = list(self.scenario.aircraft_ids)
         if self.aircraft_id not in ids:
             raise ConfigError([f'{scenario_file}: no aircraft {self.aircraft_id!r} (parameter '
