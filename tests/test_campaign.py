@@ -166,6 +166,39 @@ conditions: {{latency: [0.0], jitter: [0.0], loss: [0.0, 0.5]}}
     assert rows[1]['min_distance'] == rows[3]['min_distance']  # one baseline for the grid
 
 
+def test_the_sky_is_a_grid_dimension_and_its_baselines_fly_in_it(tmp_path):
+    """Wind, turbulence and mismatch cells: each sky's own baseline; exports fly to the rows."""
+    spec_path = _write_spec(tmp_path, """name: sky
+seed: 4
+encounters: 1
+aircraft: [2, 3]
+families: {convergence: 1}
+conditions: {wind: [8.0], turbulence: [none, severe], mismatch: [0.0, 0.2]}
+""")
+    spec = load_spec(spec_path, CONFIG)
+    assert [(c.wind, c.turbulence, c.mismatch) for c in spec.conditions] == [
+        (8.0, 'none', 0.0), (8.0, 'none', 0.2), (8.0, 'severe', 0.0), (8.0, 'severe', 0.2)]
+    rows = fly_encounter(spec, 0, CONFIG)
+    baselines = [r['min_distance'] for r in rows if r['arm'] == 'baseline']
+    assert len(set(baselines)) == 4  # each sky flies its own baseline
+    documents = [encounter_scenario_document(spec, spec.unit(0), c) for c in spec.conditions]
+    assert {d['wind']['direction'] for d in documents} == {documents[0]['wind']['direction']}
+    assert documents[2]['wind']['turbulence'] == 'severe'
+    assert 'mismatch' not in documents[0]['aircraft'][0]
+    assert documents[1]['aircraft'][0]['mismatch'] == documents[3]['aircraft'][0]['mismatch']
+    assert all(abs(v) <= 0.2 for v in documents[1]['aircraft'][0]['mismatch'].values())
+    row = rows[6]  # severe, mismatch 0.2, avoidance
+    assert (row['turbulence'], row['mismatch'], row['arm']) == ('severe', 0.2, 'avoidance')
+    result = Engine(scenario_from_dict(documents[3], 'exported.yaml', CONFIG), CONFIG).run()
+    assert _closest(result) == row['min_distance']
+    bad = _write_spec(tmp_path, SMALL_SPEC + '  turbulence: [gale]\n  mismatch: [0.9]\n')
+    with pytest.raises(CampaignError) as caught:
+        load_spec(bad, CONFIG)
+    assert any('conditions.turbulence[0]: must be one of none, light' in p
+               for p in caught.value.problems)
+    assert any('conditions.mismatch[0]: must be in [0, 0.5]' in p for p in caught.value.problems)
+
+
 # ---- the runner ---------------------------------------------------------------------------------
 def test_two_workers_resume_and_serial_give_the_same_table(tmp_path):
     """Two workers resume and serial give the same table."""

@@ -33,6 +33,7 @@ from .encounters import (
     EncounterModelError,
     FAMILIES,
     family_sizes,
+    keyed_generator,
     parse_encounter_id,
 )
 from .errors import ConfigError
@@ -41,6 +42,7 @@ from .strategies import strategy_names
 from .strategies.base import COUNTERS
 from .strict_yaml import Checker, describe, read_yaml, SEQUENCES
 from .summary import pairwise_minima
+from .wind import LEVELS as TURBULENCE_LEVELS
 
 if TYPE_CHECKING:
     from .engine import Engine, EngineResult
@@ -55,13 +57,18 @@ MAX_AIRCRAFT = 64
 _TOP_REQUIRED = ('name', 'seed', 'encounters')
 _TOP_OPTIONAL = ('aircraft', 'families', 'scenarios', 'conditions', 'safe_distance',
                  'noncooperative_share', 'airframes', 'model', 'time_limit')
-_CONDITION_KEYS = ('latency', 'jitter', 'loss', 'surveillance_noise', 'strategy')
+_CONDITION_KEYS = ('latency', 'jitter', 'loss', 'surveillance_noise', 'wind', 'turbulence',
+                   'mismatch', 'strategy')
+MAX_MISMATCH = 0.5  # the scenario format's limit on a mismatch fraction
+MAX_WIND = 40.0  # m/s: a campaign's wind stays below the slowest airframe's cruise
 _MODEL_KEYS = ('altitude', 'conflict_time', 'time_window', 'miss_distance', 'after',
                'climb_angle')
-# The grid's defaults: the default link of docs/campaigns.md, perfect surveillance, and the
-# configured default strategy (config/algorithm.yaml `strategy`, filled in by the loader).
+# The grid's defaults: the default link of docs/campaigns.md, perfect surveillance, calm air,
+# nominal airframes, and the configured default strategy (config/algorithm.yaml `strategy`,
+# filled in by the loader).
 DEFAULT_CONDITIONS = {'latency': (0.05,), 'jitter': (0.01,), 'loss': (0.05,),
-                      'surveillance_noise': (0.0,), 'strategy': ()}
+                      'surveillance_noise': (0.0,), 'wind': (0.0,), 'turbulence': ('none',),
+                      'mismatch': (0.0,), 'strategy': ()}
 Unit = tuple[str, Any]  # a unit of work: ('generated', k: int) or ('file', path: str)
 
 
@@ -73,7 +80,10 @@ class CampaignError(ConfigError):
 class Condition:
     """One cell of the grid.
 
-    latency, jitter: s; loss: probability; surveillance_noise: m; strategy: the one flown.
+    latency, jitter: s; loss: probability; surveillance_noise: m; wind: m/s, a steady wind
+    from a direction drawn per encounter; turbulence: a Dryden level or 'none'; mismatch: the
+    largest airframe mismatch fraction, each aircraft's drawn per encounter; strategy: the one
+    flown.
     """
 
     index: int
@@ -81,13 +91,22 @@ class Condition:
     jitter: float
     loss: float
     surveillance_noise: float
+    wind: float
+    turbulence: str
+    mismatch: float
     strategy: str
 
     def as_dict(self) -> dict[str, Any]:
         """Return the condition's columns of a results row."""
         return {'condition': self.index, 'latency': self.latency, 'jitter': self.jitter,
                 'loss': self.loss, 'surveillance_noise': self.surveillance_noise,
+                'wind': self.wind, 'turbulence': self.turbulence, 'mismatch': self.mismatch,
                 'strategy': self.strategy}
+
+    @property
+    def sky(self) -> tuple[float, str, float]:
+        """Return what the baseline flies in too: (wind, turbulence, mismatch)."""
+        return self.wind, self.turbulence, self.mismatch
 
 
 @dataclass(frozen=True)
@@ -297,6 +316,25 @@ def _conditions(c, value, config_dir):
             axes[key] = c.number_list(doc[key], f'conditions.{key}')
     if 'loss' in doc:
         axes['loss'] = c.number_list(doc['loss'], 'conditions.loss', 0.0, 1.0)
+    if 'wind' in doc:
+        axes['wind'] = c.number_list(doc['wind'], 'conditions.wind', 0.0, MAX_WIND)
+    if 'mismatch' in doc:
+        axes['mismatch'] = c.number_list(doc['mismatch'], 'conditions.mismatch', 0.0,
+                                         MAX_MISMATCH)
+    if 'turbulence' in doc:
+        levels = doc['turbulence'] if isinstance(doc['turbulence'], SEQUENCES) \
+            else [doc['turbulence']]
+        allowed = ('none',) + TURBULENCE_LEVELS
+        for i, level in enumerate(levels):
+            if level not in allowed:
+                c.report(f'conditions.turbulence[{i}]', f'must be one of '
+                                                         f'{", ".join(allowed)}, got {level!r}')
+                axes['turbulence'] = None
+        if not levels:
+            c.report('conditions.turbulence', 'must list at least one level')
+            axes['turbulence'] = None
+        elif axes['turbulence'] is not None:
+            axes['turbulence'] = tuple(levels)
     if 'strategy' in doc:
         names = doc['strategy'] if isinstance(doc['strategy'], SEQUENCES) else [doc['strategy']]
         for i, name in enumerate(names):
@@ -310,7 +348,7 @@ def _conditions(c, value, config_dir):
         return None
     return tuple(Condition(i, *cell) for i, cell in enumerate(itertools.product(
         axes['latency'], axes['jitter'], axes['loss'], axes['surveillance_noise'],
-        axes['strategy'])))
+        axes['wind'], axes['turbulence'], axes['mismatch'], axes['strategy'])))
 
 
 def code_digest() -> str:
@@ -346,12 +384,41 @@ def encounter_scenario_document(spec: CampaignSpec, unit: Unit,
     kind, key = unit
     link = {'latency': condition.latency, 'jitter': condition.jitter, 'loss': condition.loss}
     if kind == 'generated':
-        return encounter_document(spec.model, spec.seed, key, datalink=link,
-                                  surveillance_noise=condition.surveillance_noise)
-    document, _ = read_yaml(Path(key))
-    document = dict(document)
-    document['datalink'] = {**(document.get('datalink') or {}), **link}
-    document['surveillance'] = {'noise': condition.surveillance_noise}
+        document = encounter_document(spec.model, spec.seed, key, datalink=link,
+                                      surveillance_noise=condition.surveillance_noise)
+    else:
+        document, _ = read_yaml(Path(key))
+        document = dict(document)
+        document['datalink'] = {**(document.get('datalink') or {}), **link}
+        document['surveillance'] = {'noise': condition.surveillance_noise}
+    return with_sky(document, spec.seed, key if kind == 'generated' else Path(key).name,
+                    condition)
+
+
+def with_sky(document: dict[str, Any], seed: int, key: int | str,
+             condition: Condition) -> dict[str, Any]:
+    """Return a scenario document in a condition's air, with its airframe mismatches.
+
+    The wind's direction and each aircraft's mismatch (a fraction in [-1, 1] of the condition's
+    largest, per quantity) are drawn from (campaign seed, encounter, ...), so they are the same
+    whatever the condition's order, and an encounter keeps its draws across a grid's levels
+    (paired comparison). Calm air and no mismatch leave the document as it was.
+    """
+    if condition.wind > 0.0 or condition.turbulence != 'none':
+        wind: dict[str, Any] = {}
+        if condition.wind > 0.0:
+            direction = float(keyed_generator(seed, key, 'wind').uniform(0.0, 360.0))
+            wind.update(speed=condition.wind, direction=direction % 360.0)
+        wind['turbulence'] = condition.turbulence
+        document = {**document, 'wind': wind}
+    if condition.mismatch > 0.0:
+        draws = keyed_generator(seed, key, 'mismatch')
+        aircraft = []
+        for entry in document['aircraft']:
+            fractions = draws.uniform(-1.0, 1.0, 4) * condition.mismatch
+            aircraft.append({**entry, 'mismatch': dict(zip(
+                ('mass', 'thrust', 'drag', 'lift'), (round(float(f), 6) for f in fractions)))})
+        document = {**document, 'aircraft': aircraft}
     return document
 
 
@@ -474,12 +541,14 @@ def fly_encounter(spec: CampaignSpec, unit_index: int,
     else:
         family, name, k = SCENARIO_FAMILY, Path(unit[1]).name, -1
     rows = []
-    baseline = None
+    baselines: dict[tuple, dict] = {}  # sky -> the baseline row flown in it (no agents: the
+    # datalink, surveillance and strategy change nothing there)
     scenarios: dict[int, Any] = {}  # condition index -> its Scenario (frozen), both arms
     for condition in spec.conditions:
         for arm in ARMS:
-            if arm == 'baseline' and baseline is not None:
-                rows.append({**baseline, **condition.as_dict(), 'traceback': None})
+            if arm == 'baseline' and condition.sky in baselines:
+                rows.append({**baselines[condition.sky], **condition.as_dict(),
+                             'traceback': None})
                 continue
             started = time.monotonic()
             scenario, trace = None, None
@@ -505,6 +574,6 @@ def fly_encounter(spec: CampaignSpec, unit_index: int,
                    **outcome, 'error': error, 'traceback': trace,
                    'wall_s': round(time.monotonic() - started, 4)}
             if arm == 'baseline':
-                baseline = row
+                baselines[condition.sky] = row
             rows.append(row)
     return rows

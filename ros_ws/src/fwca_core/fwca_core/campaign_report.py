@@ -153,11 +153,22 @@ def _disagreement(entry):
             f'({100 * entry["disagreement_rate"]:.2f} %)')
 
 
+# The sky's columns (wind m/s, turbulence level, mismatch fraction) and their calm values: a
+# table flown before they existed holds none, which is calm air and nominal airframes.
+SKY_COLUMNS = {'wind': 0.0, 'turbulence': 'none', 'mismatch': 0.0}
+CONDITION_COLUMNS = ('condition', 'latency', 'jitter', 'loss', 'surveillance_noise', 'wind',
+                     'turbulence', 'mismatch', 'strategy')
+
+
+def with_sky_columns(row):
+    """Return a results row with the sky's columns, calm where it has none."""
+    return {**row, **{key: calm for key, calm in SKY_COLUMNS.items() if row.get(key) is None}}
+
+
 def _condition_keys(rows):
     conditions = {}
     for r in rows:
-        conditions.setdefault(r['condition'], {key: r[key] for key in (
-            'condition', 'latency', 'jitter', 'loss', 'surveillance_noise', 'strategy')})
+        conditions.setdefault(r['condition'], {key: r[key] for key in CONDITION_COLUMNS})
     return [conditions[c] for c in sorted(conditions)]
 
 
@@ -182,9 +193,9 @@ def build_report(rows):
                  for n in sizes},
         'worst': [{key: (_rounded(r[key], 3) if isinstance(r[key], float) else r[key])
                    for key in ('encounter', 'family', 'n_aircraft', 'condition', 'strategy',
-                               'latency', 'jitter', 'loss', 'surveillance_noise',
-                               'min_distance', 'closest_pair', 't_closest',
-                               'safe_distance')}
+                               'latency', 'jitter', 'loss', 'surveillance_noise', 'wind',
+                               'turbulence', 'mismatch', 'min_distance', 'closest_pair',
+                               't_closest', 'safe_distance')}
                   for r in worst[:WORST_LISTED]],
     }
 
@@ -223,9 +234,16 @@ def _table(title, entries, label):
 
 
 def condition_label(c):
-    """Return a condition's short name: latency / jitter / loss / noise / strategy."""
+    """Return a condition's short name: latency / jitter / loss / noise / strategy.
+
+    The sky (wind, turbulence, mismatch) is named when it is not calm.
+    """
+    sky = ''
+    if c.get('wind', 0.0) or c.get('turbulence', 'none') != 'none' or c.get('mismatch', 0.0):
+        sky = (f' / wind {c["wind"]:g} m/s, {c["turbulence"]} turbulence, mismatch '
+               f'{100 * c["mismatch"]:g} %')
     return (f'{c["condition"]}: {c["latency"]:g} s / {c["jitter"]:g} s / '
-            f'{100 * c["loss"]:g} % / {c["surveillance_noise"]:g} m / {c["strategy"]}')
+            f'{100 * c["loss"]:g} % / {c["surveillance_noise"]:g} m{sky} / {c["strategy"]}')
 
 
 def report_markdown(report, out, title):
@@ -288,7 +306,7 @@ def replay_command(out, worst):
 def write_report(out, title=None):
     """Write report.md, report.json and the figures of a campaign folder; return the report."""
     out = Path(out)
-    rows = pq.read_table(out / RESULTS).to_pylist()
+    rows = [with_sky_columns(r) for r in pq.read_table(out / RESULTS).to_pylist()]
     report = build_report(rows)
     (out / 'report.json').write_text(json.dumps(report, indent=2) + '\n')
     write_figures(rows, report, out)

@@ -54,7 +54,8 @@ SCHEMA = pa.schema([
     ('unit', pa.int64()), ('encounter', pa.string()), ('family', pa.string()),
     ('k', pa.int64()), ('n_aircraft', pa.int64()), ('cooperative', pa.int64()),
     ('condition', pa.int64()), ('latency', pa.float64()), ('jitter', pa.float64()),
-    ('loss', pa.float64()), ('surveillance_noise', pa.float64()), ('strategy', pa.string()),
+    ('loss', pa.float64()), ('surveillance_noise', pa.float64()), ('wind', pa.float64()),
+    ('turbulence', pa.string()), ('mismatch', pa.float64()), ('strategy', pa.string()),
     ('arm', pa.string()), ('safe_distance', pa.float64()), ('duration', pa.float64()),
     ('datalink_seed', pa.int64()), ('min_distance', pa.float64()),
     ('closest_pair', pa.string()), ('t_closest', pa.float64()), ('los', pa.bool_()),
@@ -67,7 +68,8 @@ SCHEMA = pa.schema([
 TIMING_COLUMNS = ('wall_s',)
 # Columns added after campaigns had been flown: a stored null there is "not recorded yet",
 # which a resumed campaign does not count as a changed result.
-LATER_COLUMNS = ('agreement_checks', 'disagreements', 'liars_caught')
+LATER_COLUMNS = ('agreement_checks', 'disagreements', 'liars_caught', 'wind', 'turbulence',
+                 'mismatch')
 
 
 def _worker_digest(config_dir=None):

@@ -95,6 +95,11 @@ def _key(*parts):
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence(words)))
 
 
+def keyed_generator(*parts: int | str) -> np.random.Generator:
+    """Return a numpy Generator keyed by integers and strings: the same draws for the same key."""
+    return _key(*parts)
+
+
 def encounter_id(family: str, k: int) -> str:
     """Return the `encounter` value of generated encounter k of a family."""
     return f'{family}-{k:06d}'

@@ -480,7 +480,9 @@ def command_campaign_export(options):
     header = (f'# Encounter {options.encounter} of campaign {spec.name} (seed {spec.seed}), '
               f'condition {condition.index}:\n# latency {condition.latency:g} s, jitter '
               f'{condition.jitter:g} s, loss {condition.loss:g}, surveillance noise '
-              f'{condition.surveillance_noise:g} m, strategy {condition.strategy}.\n'
+              f'{condition.surveillance_noise:g} m, wind {condition.wind:g} m/s, turbulence '
+              f'{condition.turbulence}, mismatch {condition.mismatch:g}, strategy '
+              f'{condition.strategy}.\n'
               f"# `tools/fwca sim` and `tools/fwca run` fly it to the campaign's result.\n")
     target.write_text(header + yaml.safe_dump(document, sort_keys=False))
     print(f'fwca: wrote {target}')
