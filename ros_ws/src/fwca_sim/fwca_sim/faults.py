@@ -52,12 +52,14 @@ def kill_mid_run(fwca, run_args, out, marker, env, agents=4, after_s=3.0, timeou
     if len(started) < agents:
         cli.kill()
         raise RuntimeError(f'{agents} agent processes should run; {len(started)} did')
-    children = children_of(cli.pid)
     world_log = out / 'world.log'  # the world says when it starts flying
     while time.monotonic() < deadline and 'flying' not in (
             world_log.read_text() if world_log.exists() else ''):
         time.sleep(0.2)
     time.sleep(after_s)
+    # The world starts after the agents: only now is every child there (on a loaded machine
+    # the agents may be seen well before it).
+    children = children_of(cli.pid)
     victim = next(p for p in children if marker in command_line(p))
     os.kill(victim, signal.SIGKILL)
     _, stderr = cli.communicate(timeout=timeout + 240)
