@@ -18,7 +18,8 @@ The yardstick: the standard open method, state-based, with no datalink. As BlueS
   horizontal zone and not a bouncing conflict; then the aircraft goes back to its plan.
 
 Our aircraft differ from BlueSky's point masses: the autothrottle holds the cruise airspeed, so
-a resolution is flown as a heading (the new ground track) through the autopilot's hold mode,
+a resolution is flown as a heading through the autopilot's hold mode (the heading through the
+air that makes good the new ground velocity in the steady wind the agent knows),
 within the airframe's bank limit, keeping the plan's altitude or climb: BlueSky's default resolves
 horizontally (heading and speed; our speed is held). With `resolve_vertically` the climb angle
 (clipped to `max_climb_angle_deg`) is commanded too. A new
@@ -37,6 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from ..airframe import P_WIND_DOWN, P_WIND_EAST, P_WIND_NORTH
 from ..algorithm_config import AlgorithmConfig, masd
 from ..flight import AutopilotCommand, hold_command_of
 from ..parameters import parameter
@@ -160,6 +162,11 @@ class MVPAgent:
         self.dsd = aircraft.dsd
         self.algorithm = algorithm
         self.parameters = parameters
+        # the steady wind it knows (ENU, m/s): a resolution is a ground velocity, flown as the
+        # heading through the air that makes it good
+        prm = aircraft.params
+        self.wind_enu = (float(prm[P_WIND_EAST]), float(prm[P_WIND_NORTH]),
+                         -float(prm[P_WIND_DOWN]))
         self.resolving: set[str] = set()  # intruders of the pairs still being resolved
         # (heading rad, climb angle rad) of the resolution command flown
         self.flown: tuple[float, float] | None = None
@@ -206,7 +213,8 @@ class MVPAgent:
         if not conflicts:
             return None  # resolved, not yet past CPA: keep flying the resolution
         new_velocity = velocity + dv
-        heading = math.atan2(new_velocity[0], new_velocity[1]) % (2.0 * math.pi)
+        heading = math.atan2(new_velocity[0] - self.wind_enu[0],
+                             new_velocity[1] - self.wind_enu[1]) % (2.0 * math.pi)
         limit = math.radians(p.max_climb_angle_deg)
         climb = min(max(math.atan2(new_velocity[2], math.hypot(new_velocity[0],
                                                                new_velocity[1])), -limit), limit)
