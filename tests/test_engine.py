@@ -466,7 +466,49 @@ def test_sim_command_writes_the_same_summaries(tmp_path, graph_env):
         summary_section = make_reader(stream).get_summary()
     channels = {c.topic: c for c in summary_section.channels.values()}
     counts = summary_section.statistics.channel_message_counts
-    assert {'/clock', '/tf', '/A/truth'} <= set(channels)
+    assert {'/clock', '/tf', '/A/truth', '/A/path', '/B/markers'} <= set(channels)
     assert counts[channels['/clock'].id] == counts[channels['/A/truth'].id]
     assert counts[channels['/tf'].id] == (counts[channels['/clock'].id] + 1) // 2  # 25 Hz
-    assert all('history: 2' in c.metadata['offered_qos_profiles'] for c in channels.values())
+    duration = summary['sim_time']
+    assert counts[channels['/A/path'].id] == int(duration) + 1  # a pose a second, from t = 0
+    assert counts[channels['/B/markers'].id] == int(2 * duration)  # 2 Hz, as the agents
+    for topic, channel in channels.items():
+        # what the graph's publishers offer: KEEP_LAST 100 for viewer markers, else KEEP_ALL
+        expected = 'history: 1\n  depth: 100' if topic.endswith('/markers') else 'history: 2'
+        assert expected in channel.metadata['offered_qos_profiles'], topic
+    markers = _decoded(outs[0] / 'run.mcap', '/B/markers')[-1]
+    ns = {m.ns for m in markers.markers}
+    assert ns == {'B/trajectory', 'B/cone', 'B/safety', 'B/label'}
+    path = _decoded(outs[0] / 'run.mcap', '/A/path')[-1]
+    assert len(path.poses) == int(duration) + 1 and path.header.frame_id == 'map'
+
+
+def _decoded(path, topic):
+    """Return the decoded messages of one topic of a recording."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    with open(path, 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        return [m for _, _, _, m in reader.iter_decoded_messages(topics=[topic])]
+
+
+def test_viewer_markers_are_cdr_that_ros_reads_as_its_own():
+    """The core's MarkerArray bytes deserialize in rclpy to the fields they were built from."""
+    from rclpy.serialization import deserialize_message
+    from visualization_msgs.msg import MarkerArray
+
+    from fwca_core.viewer import encode, MARKER_ARRAY, marker_array, ViewerSample
+    trajectories = np.cumsum(np.ones((3, 50, 3)), axis=1)
+    sample = ViewerSample(2.5, 'A', np.array([1.0, 2.0, 3.0]), ('left', 'right', 'dive'),
+                          trajectories, 0.1 * np.arange(1, 51), 'dive', 'left')
+    message = deserialize_message(encode(MARKER_ARRAY, marker_array(sample, 60.0)), MarkerArray)
+    lines = [m for m in message.markers if m.ns == 'A/trajectory']
+    assert [m.text for m in lines] == ['left', 'right', 'dive']
+    assert [(m.color.r, m.color.g) for m in lines][::2] == [
+        pytest.approx((0.1, 0.8)), pytest.approx((0.9, 0.1))]  # preferred green, active red
+    assert lines[1].points[49].z == 50.0 and lines[0].header.stamp.nanosec == 500_000_000
+    cones = [m for m in message.markers if m.ns == 'A/cone']
+    assert len(cones) == 30 and cones[0].scale.x == pytest.approx(2 * 0.5)
+    safety = next(m for m in message.markers if m.ns == 'A/safety')
+    assert safety.scale.x == 60.0 and safety.pose.position.y == 2.0
+    assert safety.lifetime.nanosec == 500_000_000 and safety.pose.orientation.w == 1.0

@@ -17,6 +17,7 @@ sequence).
 """
 
 from dataclasses import dataclass, field
+import math
 from pathlib import Path
 import time as wallclock
 from typing import Any, Callable, TYPE_CHECKING
@@ -31,11 +32,14 @@ from .datalink import channel_config_for, DatalinkChannel
 from .flight import flu_from_frd, position_enu, truth_enu, velocity_enu
 from .receiver import ReceiverBank, total_counts
 from .scenario import dsd_of
-from .schedule import Schedule
+from .schedule import Schedule, ticks_per
 from .strategies import AircraftSetup, make_strategy
 from .surveillance import surveillance_of
 from .tick import OwnState, Picture, run_tick
+from .viewer import MARKER_RATE_HZ, viewer_sample
 from .world import World
+
+MAX_VIEWER_AGENTS = 64  # agents' markers per 2 Hz sample; more agents take turns
 
 if TYPE_CHECKING:
     from .algorithm_config import AlgorithmConfig
@@ -59,6 +63,7 @@ class EngineResult:
     datalink: dict = field(default_factory=dict)
     wall_time: float = 0.0
     datalink_by_receiver: dict = field(default_factory=dict)
+    viewer: list = field(default_factory=list)  # viewer.ViewerSample of the agents, 2 Hz
 
     @property
     def activations(self) -> list[dict]:
@@ -124,6 +129,10 @@ class Engine:
         self.agent_slot[self.agent_index] = np.arange(len(self.agent_index))
         self.total_ticks = round(scenario.duration / step)
         self.record = record
+        # The viewer's markers at 2 Hz; in a large swarm each sample takes its turn of
+        # MAX_VIEWER_AGENTS agents, as the recording's /tf is decimated.
+        self.viewer_period = ticks_per(MARKER_RATE_HZ, step)
+        self.viewer_stride = max(1, math.ceil(len(self.agents) / MAX_VIEWER_AGENTS))
         # the true (position, velocity) of the tick being run
         self._truth: tuple[Any, Any] | None = None
 
@@ -175,6 +184,7 @@ class Engine:
         started = wallclock.monotonic()
         samples: dict[str, list] = {'t': [], 'p': [], 'v': [], 'q': [], 'w': [], 'b': []}
         full = self.record == 'full'
+        viewer: list = []
         for tick in range(self.total_ticks + 1):
             now = self.world.time
             states = self.world.states
@@ -203,6 +213,11 @@ class Engine:
                     position = position_enu(states)
                 self._truth = (position, velocity_enu(states) if velocity is None else velocity)
                 run_tick(tick, due, self.strategy, self.agent_list, self, self.surveillance)
+                if full and tick % self.viewer_period == 0:
+                    turn = (tick // self.viewer_period) % self.viewer_stride
+                    viewer += [sample for slot, (agent, i) in enumerate(zip(
+                        self.agent_list, self.agent_index)) if slot % self.viewer_stride == turn
+                        and (sample := viewer_sample(agent, now, position[i]))]
             self.world.advance(1)
             if progress is not None and tick % round(1.0 / self.world.step_size) == 0:
                 progress(now)
@@ -216,7 +231,7 @@ class Engine:
             list(self.ids), np.array(samples['t']), np.array(samples['p']),
             np.array(samples['v']), np.array(samples['q']), np.array(samples['w']),
             np.array(samples['b']), events, decisions, self.datalink_counts(),
-            wallclock.monotonic() - started, self.datalink_counts_by_receiver())
+            wallclock.monotonic() - started, self.datalink_counts_by_receiver(), viewer)
 
     def datalink_counts(self) -> dict:
         """Return summary.json's datalink counts, added up over the receivers."""

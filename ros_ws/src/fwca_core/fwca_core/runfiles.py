@@ -1,14 +1,17 @@
 """Writing the in-process engine's run: run.mcap (as the graph's recorder writes it) and logs.
 
 The recording holds the contract's `/<id>/truth` topics (nav_msgs/Odometry, `map` frame,
-simulated-time stamps), `/clock`, the viewers' `/tf` (map -> `<id>/base_link`), the avoidance
-events and decisions and the datalink counts as JSON strings, each channel with the offered QoS
-of the graph's publishers, and the run metadata, so `tools/fwca report`, Foxglove and `replay`
-read both engines' files the same way. There is no wall clock in the engine: log times are
-simulated times. `/tf` is decimated for large swarms (TF_TRANSFORMS_PER_S).
+simulated-time stamps), `/clock`, the viewers' `/tf` (map -> `<id>/base_link`), `/<id>/path`
+and `/<id>/markers` (viewer.py: the same content as the graph's), the avoidance events and
+decisions and the datalink counts as JSON strings, each channel with the offered QoS of the
+graph's publisher, and the run metadata, so `tools/fwca report`, Foxglove and `replay` read both
+engines' files the same way. There is no wall clock in the engine: log times are simulated
+times. `/tf`, the paths and the markers are decimated for large swarms (TF_TRANSFORMS_PER_S,
+engine.MAX_VIEWER_AGENTS).
 """
 
 import json
+import math
 import os
 from typing import TYPE_CHECKING
 
@@ -23,6 +26,15 @@ from .recording import (
     RUN_METADATA,
 )
 from .schemas import schema_text, type_hash
+from .viewer import (
+    encode,
+    MARKER_ARRAY,
+    marker_array,
+    PATH,
+    path_message,
+    PATH_RATE_HZ,
+    VIEWER_QOS_YAML,
+)
 
 if TYPE_CHECKING:
     from .engine import EngineResult
@@ -44,17 +56,21 @@ def write_recording(result: 'EngineResult', metadata: dict, path: str | os.PathL
         writer.add_metadata(RUN_METADATA, {k: json.dumps(v) for k, v in metadata.items()})
         schemas = {name: writer.register_schema(name=name, encoding='ros2msg',
                                                 data=schema_text(name).encode())
-                   for name in (ODOMETRY, STRING, CLOCK, TF)}
+                   for name in (ODOMETRY, STRING, CLOCK, TF, PATH, MARKER_ARRAY)}
 
-        def channel(topic, type_name):
+        def channel(topic, type_name, qos=LOSSLESS_QOS_YAML):
             return writer.register_channel(
                 topic=topic, message_encoding='cdr', schema_id=schemas[type_name],
                 metadata={'topic_type_hash': type_hash(type_name),
-                          'offered_qos_profiles': LOSSLESS_QOS_YAML})
+                          'offered_qos_profiles': qos})
 
         clock_channel = channel('/clock', CLOCK)
         tf_channel = channel('/tf', TF)
         truth_channels = [channel(f'/{i}/truth', ODOMETRY) for i in result.ids]
+        path_channels = [channel(f'/{i}/path', PATH) for i in result.ids]
+        marker_channels = {i: channel(f'/{i}/markers', MARKER_ARRAY, VIEWER_QOS_YAML)
+                           for i in dict.fromkeys(sample.id for sample in result.viewer)}
+        safe_distance = float(metadata.get('safe_distance', 0.0))
         events_channel = channel(EVENTS_TOPIC, STRING)
         decisions_channel = channel(DECISIONS_TOPIC, STRING)
         stats_channels = {i: channel(f'/{i}{DATALINK_STATS_SUFFIX}', STRING)
@@ -66,12 +82,21 @@ def write_recording(result: 'EngineResult', metadata: dict, path: str | os.PathL
             result.times[-1] > 0 else TF_RATE_HZ
         rate = min(TF_RATE_HZ, TF_TRANSFORMS_PER_S / max(1, len(result.ids)))
         tf_every = max(1, round(sample_rate / rate))
+        pose_every = max(1, round(sample_rate / PATH_RATE_HZ))  # a path pose a second
+        # the whole path is republished with each new pose; for a large swarm less often
+        path_every = pose_every * max(1, math.ceil(len(result.ids) * PATH_RATE_HZ
+                                                   * TF_RATE_HZ / TF_TRANSFORMS_PER_S))
         for k, t in enumerate(result.times):
             timed.append((t, -1, 0, ('clock',)))
             if k % tf_every == 0:
                 timed.append((t, -1, 1, ('tf', k)))
             for n, aircraft_id in enumerate(result.ids):
                 timed.append((t, 0, n, ('truth', k, n, aircraft_id)))
+            if k % path_every == 0:
+                for n in range(len(result.ids)):
+                    timed.append((t, 3, n, ('path', k, n)))
+        for j, sample in enumerate(result.viewer):
+            timed.append((sample.time, 4, j, ('markers', sample)))
         for e in result.events:
             timed.append((e['t'], 1, 0, ('event', e)))
         for d in result.decisions:
@@ -87,6 +112,17 @@ def write_recording(result: 'EngineResult', metadata: dict, path: str | os.PathL
                 channel_id = truth_channels[n]
             elif item[0] == 'clock':
                 data, channel_id = encode_clock(t), clock_channel
+            elif item[0] == 'path':
+                _, k, n = item
+                poses = slice(0, k + 1, pose_every)
+                data = encode(PATH, path_message(result.times[poses],
+                                                 result.positions[poses, n],
+                                                 result.orientations[poses, n]))
+                channel_id = path_channels[n]
+            elif item[0] == 'markers':
+                sample = item[1]
+                data = encode(MARKER_ARRAY, marker_array(sample, safe_distance))
+                channel_id = marker_channels[sample.id]
             elif item[0] == 'tf':
                 k = item[1]
                 data = encode_tf(t, 'map', [f'{i}/base_link' for i in result.ids],

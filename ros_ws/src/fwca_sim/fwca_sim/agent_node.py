@@ -55,6 +55,7 @@ from fwca_core.authentication import (
     Signer,
     Verifier,
 )
+from fwca_core.cdr import seconds_of
 from fwca_core.cones import with_calibrated_cones
 from fwca_core.datalink import channel_config_for, DatalinkChannel
 from fwca_core.errors import ConfigError
@@ -66,6 +67,7 @@ from fwca_core.schedule import Schedule
 from fwca_core.strategies import make_strategy, strategy_class, strategy_names
 from fwca_core.surveillance import surveillance_of
 from fwca_core.tick import run_tick
+from fwca_core.viewer import encode, MARKER_ARRAY, marker_array, viewer_sample
 from fwca_core.warmup import warm_up
 from fwca_core.world import aircraft_setup
 
@@ -84,7 +86,6 @@ from .convert import (
     trajectory_message,
 )
 from .executors import FINAL_DRAIN_S, node_main, spin_for
-from .markers import agent_markers
 
 LIE_OFFSET_M = 100.0  # how far north of its flight a lying agent (debug_liar) declares it
 MARKERS_EVERY = 5  # cones for viewers with every fifth prediction (2 Hz)
@@ -572,10 +573,12 @@ class AgentNode(Node):
             self.datalink_sent += 1
             self._marks.append(('datalink out', time.monotonic()))
             if self.datalink_sent % MARKERS_EVERY == 1 or MARKERS_EVERY == 1:
-                markers = agent_markers(self.agent, self._own.position,
-                                        self.scenario.safe_distance, self._stamp)
-                if markers is not None:
-                    self.markers_pub.publish(markers)
+                sample = viewer_sample(self.agent, seconds_of(self._stamp.sec,
+                                                              self._stamp.nanosec),
+                                       self._own.position)
+                if sample is not None:  # the CDR bytes as they are, like the datalink's
+                    self.markers_pub.publish(encode(MARKER_ARRAY, marker_array(
+                        sample, self.scenario.safe_distance)))
                 self._marks.append(('markers', time.monotonic()))
 
     def _publish_deliveries(self, now, delivered):
