@@ -7,12 +7,12 @@ cones:
     a: 0.425
     b: 1.19
   light:
-    a: 1.029
-    b: 1.7299
+    a: 1.0052
+    b: 1.8081
   moderate:
-    a: 1.6042
-    b: 2.4665
+    a: 1.5291
+    b: 2.7676
   severe:
-    a: 4.8925
-    b: 6.3771
+    a: 5.4418
+    b: 4.2894
 measured: tools/calibrate_cones --samples-per-sky 960 --quantile 0.99 --seed 1

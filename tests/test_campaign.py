@@ -196,7 +196,8 @@ conditions: {wind: [8.0], turbulence: [none, severe], mismatch: [0.0, 0.2]}
         load_spec(bad, CONFIG)
     assert any('conditions.turbulence[0]: must be one of none, light' in p
                for p in caught.value.problems)
-    assert any('conditions.mismatch[0]: must be in [0, 0.5]' in p for p in caught.value.problems)
+    assert any('conditions.mismatch[0]: must be in [0, 0.35]' in p
+               for p in caught.value.problems)
 
 
 # ---- the runner ---------------------------------------------------------------------------------

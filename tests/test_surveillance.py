@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from fwca_core import dynamics as dyn
-from fwca_core.airframe import Mismatch, P_CD0, P_IXX, P_MASS, P_STATIC_THRUST
+from fwca_core.airframe import Mismatch, P_CD0, P_GUST_U, P_GUST_W, P_IXX, P_MASS, P_STATIC_THRUST
 from fwca_core.engine import Engine
 from fwca_core.paths import config_dir, scenarios_dir
 from fwca_core.scenario import load_scenario
@@ -119,6 +119,8 @@ def test_a_mismatched_aircraft_flies_its_true_airframe_and_predicts_with_the_nom
     assert true[P_IXX] == pytest.approx(nominal[P_IXX] * 1.1)
     assert true[P_STATIC_THRUST] == pytest.approx(nominal[P_STATIC_THRUST] * 0.9)
     assert true[P_CD0] == pytest.approx(nominal[P_CD0] * 1.15)
-    a = engine.world.index['A']
-    np.testing.assert_array_equal(engine.world.nominal_params[a][:P_MASS + 1],
-                                  engine.world.params[a][:P_MASS + 1])
+    a = engine.world.index['A']  # no mismatch: the airframe and the steady wind are the same
+    np.testing.assert_array_equal(engine.world.nominal_params[a][:P_GUST_U],
+                                  engine.world.params[a][:P_GUST_U])
+    np.testing.assert_array_equal(engine.agents['A'].params, engine.world.nominal_params[a])
+    assert engine.agents['A'].params[P_GUST_U:P_GUST_W + 1].tolist() == [0.0, 0.0, 0.0]

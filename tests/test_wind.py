@@ -9,6 +9,7 @@ from scipy.signal import welch
 
 from fwca_core import dynamics as dyn
 from fwca_core import wind as wind_module
+from fwca_core.flight import AutopilotCommand
 from fwca_core.paths import config_dir
 from fwca_core.scenario import scenario_from_dict
 from fwca_core.wind import (
@@ -130,15 +131,39 @@ def test_steady_wind_drifts_the_track_by_wind_times_t_while_the_airspeed_holds()
     np.testing.assert_allclose(end.velocity[0], [10.0, AIRSPEED, 0.0], atol=1e-9)
 
 
-def test_a_vertical_wind_is_ridden_out_by_the_altitude_hold():
-    """A 2 m/s updraft moves the aircraft up for a moment; the altitude hold comes back."""
+def test_a_vertical_wind_is_flown_through_by_the_proportional_altitude_hold():
+    """A 2 m/s updraft holds the aircraft about 2 m high (the altitude loop is proportional).
+
+    Steady state: the air-mass flight path the loop asks for, K_ALTITUDE x error, cancels the
+    updraft over the airspeed: error = 2 / (80 x 0.012) = 2.08 m.
+    """
     world = World(scenario({'vertical': 2.0}), config_dir())
     heights = []
     for _ in range(30):
         world.advance(100)
         heights.append(world.truth().position[0, 2])
-    assert max(heights) > 3000.5
-    assert abs(heights[-1] - 3000.0) < 3.0  # proportional altitude loop: ~1 m per m/s
+    expected = 2.0 / (AIRSPEED * dyn.K_ALTITUDE)
+    assert abs(heights[-1] - 3000.0 - expected) < 0.5
+    assert abs(heights[-1] - heights[-5]) < 0.2  # settled
+    assert world.truth().velocity[0, 2] == pytest.approx(0.0, abs=0.05)  # no climb over ground
+
+
+def test_a_command_sees_the_air_of_its_step_whatever_was_read_before():
+    """'maintain' takes the present load factor in the present air, truth read or not.
+
+    The graph's world reads the truth before the agents' commands arrive, the engine does not:
+    both must command the same.
+    """
+    maintain = AutopilotCommand('maneuver', load_factor=None, maneuver='maintain')
+    rows = []
+    for read_truth in (False, True):
+        world = World(scenario({'turbulence': 'severe'}), config_dir(), seed=3)
+        world.advance(137)
+        if read_truth:
+            world.truth()
+        world.apply_command('A', maintain)
+        rows.append(world.commands[0].copy())
+    np.testing.assert_array_equal(rows[0], rows[1])
 
 
 def test_a_one_cosine_gust_rises_and_falls():

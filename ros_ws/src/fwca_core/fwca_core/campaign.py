@@ -25,6 +25,7 @@ import numpy as np
 from . import paths
 from .airframe import airframe_path, available_airframes, load_airframe
 from .algorithm_config import AlgorithmConfig, load_algorithm_config, masd
+from .cones import check_cones, CONES_FILE, load_cones
 from .encounters import (
     choose,
     encounter_document,
@@ -59,8 +60,11 @@ _TOP_OPTIONAL = ('aircraft', 'families', 'scenarios', 'conditions', 'safe_distan
                  'noncooperative_share', 'airframes', 'model', 'time_limit')
 _CONDITION_KEYS = ('latency', 'jitter', 'loss', 'surveillance_noise', 'wind', 'turbulence',
                    'mismatch', 'strategy')
-MAX_MISMATCH = 0.5  # the scenario format's limit on a mismatch fraction
-MAX_WIND = 40.0  # m/s: a campaign's wind stays below the slowest airframe's cruise
+# The largest mismatch a campaign draws: mass +m with lift -m raises the stall speed by
+# sqrt((1 + m) / (1 - m)), which must stay inside the encounter model's stall margin (1.5: m <
+# 0.385), or a drawn airspeed could be below the true airframe's stall.
+MAX_MISMATCH = 0.35
+MAX_WIND = 20.0  # m/s: below the slowest cruise the encounter model draws (the Aerosonde's, ~23)
 _MODEL_KEYS = ('altitude', 'conflict_time', 'time_window', 'miss_distance', 'after',
                'climb_angle')
 # The grid's defaults: the default link of docs/campaigns.md, perfect surveillance, calm air,
@@ -261,6 +265,10 @@ def spec_from_dict(document: Any, path: str | Path, config_dir: str | Path,
     conditions = _conditions(c, doc.get('conditions', {}), config_dir)
     if count == 0 and files == ():
         c.report('scenarios', 'with encounters: 0 the spec must name scenario files')
+    try:
+        check_cones(config_dir)  # the cones every flight of the campaign would load
+    except ConfigError as error:
+        c.problems.extend(error.problems)
     if c.problems or any(v is None for v in model_values.values()):
         raise CampaignError(c.problems)
     # Every value a check gave as None has reported a problem, raised above.
@@ -370,6 +378,8 @@ def config_digest(config_dir: str | Path) -> str:
     loaded = [repr(load_algorithm_config(config_dir / 'algorithm.yaml'))]
     loaded += [repr(load_airframe(airframe_path(config_dir, name)))
                for name in available_airframes(config_dir)]
+    if (config_dir / CONES_FILE).exists():  # the cones strategies fly in turbulence
+        loaded.append(repr(load_cones(config_dir / CONES_FILE)))
     return hashlib.sha256('\n'.join(loaded).encode()).hexdigest()[:16]
 
 
@@ -390,7 +400,9 @@ def encounter_scenario_document(spec: CampaignSpec, unit: Unit,
         document, _ = read_yaml(Path(key))
         document = dict(document)
         document['datalink'] = {**(document.get('datalink') or {}), **link}
-        document['surveillance'] = {'noise': condition.surveillance_noise}
+        # the file's own surveillance keys (rate, velocity and navigation noise) stay
+        document['surveillance'] = {**(document.get('surveillance') or {}),
+                                    'noise': condition.surveillance_noise}
     return with_sky(document, spec.seed, key if kind == 'generated' else Path(key).name,
                     condition)
 
@@ -400,21 +412,24 @@ def with_sky(document: dict[str, Any], seed: int, key: int | str,
     """Return a scenario document in a condition's air, with its airframe mismatches.
 
     The wind's direction and each aircraft's mismatch (a fraction in [-1, 1] of the condition's
-    largest, per quantity) are drawn from (campaign seed, encounter, ...), so they are the same
-    whatever the condition's order, and an encounter keeps its draws across a grid's levels
-    (paired comparison). Calm air and no mismatch leave the document as it was.
+    largest, per quantity) are drawn from (campaign seed, encounter, ...; the mismatch per
+    aircraft too), so they are the same whatever the condition's order, and an encounter keeps
+    its draws across a grid's levels (paired comparison). The condition's sky is laid over a
+    scenario file's own `wind` (its gusts and vertical wind stay; a condition's wind and
+    turbulence replace the file's). Calm air and no mismatch leave the document as it was.
     """
     if condition.wind > 0.0 or condition.turbulence != 'none':
-        wind: dict[str, Any] = {}
+        wind: dict[str, Any] = dict(document.get('wind') or {})
         if condition.wind > 0.0:
             direction = float(keyed_generator(seed, key, 'wind').uniform(0.0, 360.0))
             wind.update(speed=condition.wind, direction=direction % 360.0)
-        wind['turbulence'] = condition.turbulence
+        if condition.turbulence != 'none':
+            wind['turbulence'] = condition.turbulence
         document = {**document, 'wind': wind}
     if condition.mismatch > 0.0:
-        draws = keyed_generator(seed, key, 'mismatch')
         aircraft = []
-        for entry in document['aircraft']:
+        for index, entry in enumerate(document['aircraft']):
+            draws = keyed_generator(seed, key, 'mismatch', index)
             fractions = draws.uniform(-1.0, 1.0, 4) * condition.mismatch
             aircraft.append({**entry, 'mismatch': dict(zip(
                 ('mass', 'thrust', 'drag', 'lift'), (round(float(f), 6) for f in fractions)))})

@@ -173,7 +173,8 @@ def _condition_keys(rows):
 
 
 def build_report(rows):
-    """Return report.json's document from the results rows."""
+    """Return report.json's document from the results rows (calm where they have no sky)."""
+    rows = [with_sky_columns(r) for r in rows]
     everything = _Pairs(rows)
     conditions = []
     for keys in _condition_keys(rows):

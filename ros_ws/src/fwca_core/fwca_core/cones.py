@@ -197,6 +197,12 @@ def load_cones(path: str | Path) -> ConeTable:
     return ConeTable(quantile, cones)  # type: ignore[arg-type]  # checked above
 
 
+def check_cones(config_dir: str | Path) -> None:
+    """Raise ConfigError if config/cones.yaml exists and is invalid (before anything starts)."""
+    if (Path(config_dir) / CONES_FILE).exists():
+        load_cones(Path(config_dir) / CONES_FILE)
+
+
 def level_in_force(scenario: 'Scenario') -> str:
     """Return the turbulence level of a scenario: given sigmas count as the least level as rough.
 

@@ -7,7 +7,10 @@ Standard normals come from two streams of uniforms by Box-Muller.
 
 Streams in use (the words differ too, but a stream never serves two purposes):
   0, 1, 2: datalink.py, per (sender key, receiver key, sequence): loss, delay radius, delay angle;
-  3, 4: surveillance.py, per (aircraft key, axis, tick): the noise's radius and angle.
+  3, 4: surveillance.py, per (aircraft key, axis, tick): the position noise's radius and angle;
+  5, 6: wind.py, per (aircraft key, filter component, step): the turbulence's;
+  7, 8: surveillance.py, per (aircraft key, axis, tick): the reports' velocity noise;
+  9, 10: surveillance.py, per (aircraft key, axis, tick): the navigation error.
 
 Array functions (`uniforms`, `normals`) and scalar ones on Python ints and floats
 (`scalar_uniform`, `scalar_normal`, without numpy's per-call cost) give the same draws.

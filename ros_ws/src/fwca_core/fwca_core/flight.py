@@ -158,10 +158,10 @@ def present_load_factor(state: Floats, params: Floats, speed: float | None = Non
     """
     row = np.zeros((1, dyn.COMMAND_SIZE))
     row[0, dyn.C_MODE] = dyn.MODE_MANEUVER
-    if speed is None:
-        speed = np.linalg.norm(state[dyn.X_U:dyn.X_W + 1])  # type: ignore[assignment]  # np.float64
-    row[0, dyn.C_SPEED] = speed
     states, prm = state[None, :], params[None, :]
+    if speed is None:  # the airspeed (through the air the parameters carry)
+        speed = float(dyn.outputs(states, row, prm)[0, dyn.Y_AIRSPEED])
+    row[0, dyn.C_SPEED] = speed
 
     def excess(load):
         row[0, dyn.C_LOAD_FACTOR] = load

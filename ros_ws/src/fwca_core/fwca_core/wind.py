@@ -288,6 +288,8 @@ class Turbulence:
             self.sigmas.append(sigmas)
             self.lengths.append(lengths)
             for axis in range(3):
+                if sigmas[axis] <= 0.0:
+                    continue  # a still axis: its filter stays zero
                 ad, ld, c, start = sampled_filter(
                     *dryden_filter(axis, sigmas[axis], lengths[axis], airspeed), step)
                 n = ad.shape[0]

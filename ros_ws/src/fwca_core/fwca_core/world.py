@@ -4,7 +4,7 @@ Pure Python + numpy; the ROS `world` node and the in-process engine both drive t
 both fly the same air: the scenario's steady wind, its scripted gusts and its Dryden turbulence
 (wind.py, drawn from the run's seed per aircraft and step), set into every aircraft's parameters
 before each step. Each aircraft flies its true airframe (the nominal with the scenario's
-mismatch); agents predict with the nominal one in the steady wind (`nominal_parameters`).
+mismatch); agents predict with the nominal one in the steady wind (`nominal_params`).
 """
 
 from dataclasses import dataclass
@@ -92,6 +92,9 @@ class World:
                                                  scenario.aircraft],
                 self.cruise_speed, scenario.datalink.seed if seed is None else seed,
                 self.step_size)
+        # The parameters always hold the air of the step about to be flown, so a command applied
+        # now (a 'maintain' takes the present load factor) sees the same air in every transport.
+        self._set_air()
         self.initial_commands = self.commands.copy()
         self.plans = self.commands.copy()  # hold rows: course and altitude each aircraft plans
         # Scripted pilot inputs, applied when simulated time reaches them: (step, index, heading).
@@ -145,7 +148,7 @@ class World:
                 self.apply_command(self.ids[i], self.plan(self.ids[i]))
 
     def _set_air(self):
-        """Put the air of the step about to be flown into every aircraft's parameters."""
+        """Put the air of step `steps_taken`, the next to be flown, into every parameter row."""
         if self.wind.gusts:
             self.params[:, P_WIND_NORTH:P_WIND_DOWN + 1] = np.add(
                 self.wind.steady_ned, self.wind.gusts_ned(self.time))
@@ -156,14 +159,13 @@ class World:
         """Integrate `steps` fixed steps, applying scripted events at their times."""
         for _ in range(steps):
             self._apply_due_events()
-            self._set_air()
             dyn.step_rk4(self.states, self.commands, self.params, self.step_size, 1)
             self.steps_taken += 1
+            self._set_air()
         self._apply_due_events()
 
     def truth(self) -> Truth:
         """Return the Truth of all aircraft now (velocity over the ground; airspeed the air's)."""
-        self._set_air()
         position, velocity, orientation, rates = truth_enu(self.states)
         outputs = dyn.outputs(self.states, self.commands, self.params)
         return Truth(self.time, position, velocity, orientation, rates, outputs)

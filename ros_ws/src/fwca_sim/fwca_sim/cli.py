@@ -48,10 +48,13 @@ def resolve_scenario(text):
 
 
 def load_or_exit(path):
-    """Load a scenario, or print every problem and exit 2."""
+    """Load a scenario and check the cones it flies with; or print every problem and exit 2."""
+    from fwca_core.cones import check_cones
     from fwca_core.scenario import load_scenario
     try:
-        return load_scenario(path, config_dir())
+        scenario = load_scenario(path, config_dir())
+        check_cones(config_dir())
+        return scenario
     except ConfigError as error:
         for problem in error.problems:
             print(problem, file=sys.stderr)

@@ -18,8 +18,8 @@ The yardstick: the standard open method, state-based, with no datalink. As BlueS
   horizontal zone and not a bouncing conflict; then the aircraft goes back to its plan.
 
 Our aircraft differ from BlueSky's point masses: the autothrottle holds the cruise airspeed, so
-a resolution is flown as a heading through the autopilot's hold mode (the heading through the
-air that makes good the new ground velocity in the steady wind the agent knows),
+a resolution is flown as a heading through the autopilot's hold mode (the heading that makes
+good the new ground track in the steady wind the agent knows: the wind triangle),
 within the airframe's bank limit, keeping the plan's altitude or climb: BlueSky's default resolves
 horizontally (heading and speed; our speed is held). With `resolve_vertically` the climb angle
 (clipped to `max_climb_angle_deg`) is commanded too. A new
@@ -167,6 +167,7 @@ class MVPAgent:
         prm = aircraft.params
         self.wind_enu = (float(prm[P_WIND_EAST]), float(prm[P_WIND_NORTH]),
                          -float(prm[P_WIND_DOWN]))
+        self.cruise_speed = aircraft.cruise_speed  # m/s, the airspeed it holds
         self.resolving: set[str] = set()  # intruders of the pairs still being resolved
         # (heading rad, climb angle rad) of the resolution command flown
         self.flown: tuple[float, float] | None = None
@@ -213,8 +214,7 @@ class MVPAgent:
         if not conflicts:
             return None  # resolved, not yet past CPA: keep flying the resolution
         new_velocity = velocity + dv
-        heading = math.atan2(new_velocity[0] - self.wind_enu[0],
-                             new_velocity[1] - self.wind_enu[1]) % (2.0 * math.pi)
+        heading = self._air_heading(new_velocity)
         limit = math.radians(p.max_climb_angle_deg)
         climb = min(max(math.atan2(new_velocity[2], math.hypot(new_velocity[0],
                                                                new_velocity[1])), -limit), limit)
@@ -237,6 +237,18 @@ class MVPAgent:
                 'heading_deg': round(math.degrees(heading), 3),
                 'flight_path_deg': round(math.degrees(climb), 3)})
         return self._command(heading, climb, own)
+
+    def _air_heading(self, ground_velocity):
+        """Return the heading, rad, that flies the track of a ground velocity in the wind.
+
+        The wind triangle: the air's velocity (cruise airspeed) must cancel the wind across the
+        track, so the nose points off the track by asin(crosswind / airspeed); in calm air the
+        heading is the track.
+        """
+        track = math.atan2(ground_velocity[0], ground_velocity[1])
+        crosswind = self.wind_enu[0] * math.cos(track) - self.wind_enu[1] * math.sin(track)
+        crab = math.asin(max(-1.0, min(1.0, crosswind / self.cruise_speed)))
+        return (track - crab) % (2.0 * math.pi)
 
     def _command(self, heading, climb, own):
         """Return the hold command of a resolution.
