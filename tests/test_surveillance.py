@@ -124,3 +124,23 @@ def test_a_mismatched_aircraft_flies_its_true_airframe_and_predicts_with_the_nom
                                   engine.world.params[a][:P_GUST_U])
     np.testing.assert_array_equal(engine.agents['A'].params, engine.world.nominal_params[a])
     assert engine.agents['A'].params[P_GUST_U:P_GUST_W + 1].tolist() == [0.0, 0.0, 0.0]
+
+
+def test_noisy_surveillance_does_not_make_honest_aircraft_liars():
+    """rough_air's honest aircraft, seen through 15 m reports and 3 m navigation error.
+
+    The joint strategy's liar check allows what the two errors explain (their 99.9 % bound on
+    top of its tolerance), so nobody is caught; with perfect surveillance the allowance is 0.
+    """
+    from fwca_core.campaign import coordination_counts
+    from fwca_core.strategies.joint import NOISE_BOUND
+    scenario = load_scenario(scenarios_dir() / 'rough_air.yaml', config_dir())
+    engine = Engine(scenario, config_dir(), strategy='joint')
+    engine.run()
+    assert coordination_counts(engine)['liars_caught'] == 0
+    agent = engine.agents['A']
+    assert agent.liar_tolerance_m == pytest.approx(
+        agent.parameters.liar_tolerance_m + NOISE_BOUND * np.hypot(15.0, 3.0))
+    calm = Engine(load_scenario(scenarios_dir() / 'head_on.yaml', config_dir()), config_dir(),
+                  strategy='joint')
+    assert calm.agents['A'].liar_tolerance_m == calm.agents['A'].parameters.liar_tolerance_m

@@ -119,6 +119,9 @@ class AlgorithmConfig:
     switch_gain_m: float = field(metadata=parameter(
         'a switch must improve the PMR by at least this much, m', low=0.0))
     source: Path
+    # the scenario's `surveillance.navigation_noise`: each aircraft's own position error
+    navigation_noise_m: float = field(default=0.0, metadata=parameter(
+        "standard deviation of each aircraft's own position error, m", low=0.0))
     # the strategy flown (strategies.REGISTRY name), and each strategy's own parameters
     strategy: str = 'joint'
     strategy_parameters: dict = field(default_factory=dict)
@@ -357,7 +360,13 @@ def masd(dsd_m: float, span_a_m: Any, span_b_m: Any) -> Any:
 
 def with_scenario_surveillance(algorithm: AlgorithmConfig,
                                scenario: 'Scenario') -> AlgorithmConfig:
-    """Return the algorithm config with the scenario's surveillance noise, when it sets one."""
+    """Return the algorithm config with the scenario's surveillance and navigation noise.
+
+    The surveillance noise when the scenario sets one; its navigation noise (default 0).
+    """
+    navigation = scenario.surveillance.navigation_noise
+    if navigation != algorithm.navigation_noise_m:
+        algorithm = dataclasses.replace(algorithm, navigation_noise_m=navigation)
     if scenario.surveillance_noise is None:
         return algorithm
     return dataclasses.replace(algorithm, surveillance_noise_m=scenario.surveillance_noise)

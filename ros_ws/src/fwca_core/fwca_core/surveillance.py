@@ -182,8 +182,11 @@ def surveillance_of(config: SurveillanceConfig, algorithm: 'AlgorithmConfig',
     """Return a run's Surveillance: the scenario's section, the noise in force, the run's seed.
 
     :param algorithm: the AlgorithmConfig with the scenario's noise applied
-        (algorithm_config.with_scenario_surveillance)
+        (algorithm_config.with_scenario_surveillance); its surveillance and navigation noise
+        are the ones flown
     """
     period = None if config.rate is None else ticks_per(config.rate,
                                                        algorithm.integration_step_s)
+    # the noise in force (an agent's parameters may have set it): the algorithm's
+    config = replace(config, navigation_noise=algorithm.navigation_noise_m)
     return Surveillance(config, algorithm.surveillance_noise_m, seed, period)

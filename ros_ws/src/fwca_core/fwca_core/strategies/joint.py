@@ -40,6 +40,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
+from scipy.stats import chi
 
 from ..activation import Commitment
 from ..algorithm_config import AlgorithmConfig, masd
@@ -69,6 +70,8 @@ INTENT_FORMAT = 'joint/1'
 _INTENT = struct.Struct('<Id')  # commit version, commit time s (NaN: not committed)
 OWN_HISTORY = 6  # own predictions kept, to match the instant of the others' latest messages
 SAID_KEPT = 30  # messages of each sender kept for the liar check (3 s at 10 Hz)
+# The 99.9 % radius of a 3D Gaussian error of unit standard deviation per axis (chi, 3 dof).
+NOISE_BOUND = float(chi(3).ppf(0.999))
 MEMBER, FIXED, OBSTACLE = 'member', 'fixed', 'obstacle'
 
 
@@ -320,6 +323,10 @@ class JointAgent:
         self.liars: set[str] = set()
         self.said: dict[str, deque] = {}  # id -> its last SAID_KEPT messages
         self.liars_caught = 0
+        # A track is a noisy report of a flight that started from its sender's own noisy
+        # estimate: what both errors can explain is not a lie (their 99.9 % 3D bound).
+        self.liar_tolerance_m = parameters.liar_tolerance_m + NOISE_BOUND * math.hypot(
+            algorithm.surveillance_noise_m, algorithm.navigation_noise_m)
 
     # ---- what transports and viewers read --------------------------------------------------
     @property
@@ -404,7 +411,7 @@ class JointAgent:
             outside = float(np.linalg.norm(picture.positions[k] - declared)) - \
                 uncertainty_radius(now - message.stamp, self.algorithm.ud_a,
                                    self.algorithm.ud_b)
-            self._judge(now, other, outside > self.parameters.liar_tolerance_m, outside)
+            self._judge(now, other, outside > self.liar_tolerance_m, outside)
 
     def _judge(self, now, other, outside, distance):
         p = self.parameters
