@@ -31,7 +31,6 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import cholesky, expm, solve_discrete_lyapunov
-from scipy.signal import tf2ss
 
 from .draws import normals, stable_id_key
 
@@ -201,6 +200,7 @@ def dryden_filter(axis: int, sigma: float, length: float, airspeed: float
     H(s) = sigma sqrt(2L/(pi V)) / (1 + s L/V) for u and sigma sqrt(L/(pi V)) (1 + sqrt(3) s L/V)
     / (1 + s L/V)^2 for v and w.
     """
+    from scipy.signal import tf2ss  # here: scipy.signal costs every process 0.6 s of import
     tau = length / airspeed
     if axis == 0:
         numerator = [sigma * math.sqrt(2.0 * length / (math.pi * airspeed))]

@@ -40,7 +40,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
-from scipy.stats import chi
+from scipy.special import gammaincinv
 
 from ..activation import Commitment
 from ..algorithm_config import AlgorithmConfig, masd
@@ -70,8 +70,10 @@ INTENT_FORMAT = 'joint/1'
 _INTENT = struct.Struct('<Id')  # commit version, commit time s (NaN: not committed)
 OWN_HISTORY = 6  # own predictions kept, to match the instant of the others' latest messages
 SAID_KEPT = 30  # messages of each sender kept for the liar check (3 s at 10 Hz)
-# The 99.9 % radius of a 3D Gaussian error of unit standard deviation per axis (chi, 3 dof).
-NOISE_BOUND = float(chi(3).ppf(0.999))
+# The 99.9 % radius of a 3D Gaussian error of unit standard deviation per axis: the chi
+# distribution's quantile, sqrt(2 P^-1(3/2, 0.999)) (scipy.special, not scipy.stats: every agent
+# process imports this file, and scipy.stats costs half a second of start-up).
+NOISE_BOUND = math.sqrt(2.0 * float(gammaincinv(1.5, 0.999)))
 MEMBER, FIXED, OBSTACLE = 'member', 'fixed', 'obstacle'
 
 
