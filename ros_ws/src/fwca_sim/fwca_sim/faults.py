@@ -44,24 +44,35 @@ def kill_mid_run(fwca, run_args, out, marker, env, agents=4, after_s=3.0, timeou
     out = Path(out)
     cli = subprocess.Popen([*fwca, 'run', *run_args, '--out', str(out)], env=env,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + timeout
-    started = []
-    while len(started) < agents and time.monotonic() < deadline:
-        time.sleep(0.2)
-        started = [p for p in children_of(cli.pid) if 'fwca_sim/agent' in command_line(p)]
-    if len(started) < agents:
+    try:
+        deadline = time.monotonic() + timeout
+        started = []
+        while len(started) < agents and time.monotonic() < deadline:
+            time.sleep(0.2)
+            started = [p for p in children_of(cli.pid) if 'fwca_sim/agent' in command_line(p)]
+        if len(started) < agents:
+            raise RuntimeError(f'{agents} agent processes should run; {len(started)} did')
+        world_log = out / 'world.log'  # the world says when it starts flying
+        while time.monotonic() < deadline and 'flying' not in (
+                world_log.read_text() if world_log.exists() else ''):
+            time.sleep(0.2)
+        time.sleep(after_s)
+        # The world starts after the agents: only now is every child there (on a loaded
+        # machine the agents may be seen well before it).
+        children = children_of(cli.pid)
+        victim = next(p for p in children if marker in command_line(p))
+        os.kill(victim, signal.SIGKILL)
+        _, stderr = cli.communicate(timeout=timeout + 240)
+    except BaseException:
+        # A failed check or a run that never ends leaves no process behind (one that spun on
+        # for an hour slowed everything after it).
+        for pid in children_of(cli.pid):
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
         cli.kill()
-        raise RuntimeError(f'{agents} agent processes should run; {len(started)} did')
-    world_log = out / 'world.log'  # the world says when it starts flying
-    while time.monotonic() < deadline and 'flying' not in (
-            world_log.read_text() if world_log.exists() else ''):
-        time.sleep(0.2)
-    time.sleep(after_s)
-    # The world starts after the agents: only now is every child there (on a loaded machine
-    # the agents may be seen well before it).
-    children = children_of(cli.pid)
-    victim = next(p for p in children if marker in command_line(p))
-    os.kill(victim, signal.SIGKILL)
-    _, stderr = cli.communicate(timeout=timeout + 240)
+        cli.wait()
+        raise
     time.sleep(0.5)
     return cli.returncode, stderr, children, out
