@@ -334,7 +334,9 @@ def test_viewer_topics_show_the_cones_the_agents_predicted(graph_runs):
 
 
 JUNK_PUBLISHER = """
+import collections
 import sys
+import time
 import rclpy
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
@@ -346,7 +348,8 @@ rclpy.init()
 node = rclpy.create_node('junk_publisher')
 qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 publisher = node.create_publisher(DatalinkMessage, '/datalink', qos)
-state = {'now': 0, 'real': None}
+state = {'now': 0}
+heard = collections.deque(maxlen=50)
 
 
 def capture(raw):
@@ -355,7 +358,7 @@ def capture(raw):
     except ValueError:
         return  # our own junk
     if sender in ('A', 'B') and sequence < 10 ** 6:
-        state['real'] = bytes(raw)
+        heard.append((time.monotonic(), bytes(raw)))
 
 
 def clock(msg):
@@ -382,8 +385,11 @@ def flood():
     publisher.publish(junk('B', 10 ** 6 + 1, now + 500))  # future
     publisher.publish(junk('A', 10 ** 6 + 2, now)[:60] + bytes(70_000))  # oversized
     publisher.publish(junk('A', 10 ** 6 + 3, now)[:20])  # truncated
-    if state['real'] is not None:
-        publisher.publish(state['real'])  # a duplicate
+    # A replay of a real message half a second old: its original and the sender's next ones
+    # have arrived, so it can only be a duplicate or out of order, never overtake them.
+    old = [raw for when, raw in heard if time.monotonic() - when >= 0.5]
+    if old:
+        publisher.publish(old[-1])
     print('flooded', now, flush=True)
 
 
