@@ -73,9 +73,7 @@ def surveillance_positions(positions: NDArray[np.float64], ids: Iterable[str], s
     """
     if noise_m <= 0.0:
         return positions
-    keys = np.array([stable_id_key(i) for i in ids], dtype=np.uint64)
-    noise = [normals(seed, keys, axis, tick, streams=NOISE_STREAMS) for axis in range(3)]
-    return positions + noise_m * np.stack(noise, axis=1)
+    return positions + axis_noise(seed, ids, tick, noise_m, NOISE_STREAMS)
 
 
 def axis_noise(seed, ids, tick, sigma, streams):
