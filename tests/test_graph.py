@@ -5,6 +5,7 @@ Judged on what the processes recorded: the MCAP file, read without ROS.
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -195,6 +196,32 @@ def test_baseline_through_the_graph_loses_separation(tmp_path, graph_env):
         for pair in expected:
             assert got[(pair['a'], pair['b'])] == pytest.approx(pair['min_distance'], abs=1e-3)
         assert not list(out.glob('agent_*.log'))
+
+
+@pytest.mark.parametrize('discovery', [[], ['--discovery-server']],
+                         ids=['multicast', 'discovery-server'])
+def test_agents_on_another_host_fly_the_one_host_run(tmp_path, graph_env, project_root,
+                                                     discovery):
+    """tools/two_hosts: agents in another network namespace, over a veth pair, UDP only.
+
+    Discovery (multicast SPDP, or a Discovery Server on the world's host) and every sample
+    cross the link, with no shared memory, and the lockstep outcome is the engine's, so the
+    one-host run's too.
+    """
+    out = tmp_path / 'two_hosts'
+    result = subprocess.run([str(project_root / 'tools' / 'two_hosts'), *discovery,
+                             'four_aircraft', '--out', str(out)], env=graph_env,
+                            capture_output=True, text=True, timeout=300)
+    if result.returncode == 77:
+        pytest.skip(f'no network namespaces here: {result.stderr.strip()}')
+    assert result.returncode == 0, result.stderr + result.stdout[-2000:]
+    sent, received = map(int, re.search(r'carried (\d+) bytes .* and (\d+) back',
+                                        result.stdout).groups())
+    assert sent > 100_000 and received > 100_000  # Ticks out, commands and cones back
+    summary = json.loads((out / 'summary.json').read_text())
+    assert comparable(summary) == comparable(engine_summary('four_aircraft'))
+    recorded = {topic for topic, _ in messages(out / 'run.mcap', ['/datalink'])}
+    assert recorded == {'/datalink'}  # the recorder, on the world's host, heard the agents
 
 
 def test_bad_scenario_exits_2_before_any_process_starts(tmp_path, graph_env):

@@ -98,10 +98,20 @@ def test_the_launch_file_starts_the_run_graph_with_parameters_the_nodes_declare(
     spec.loader.exec_module(launch_file)
     description = launch_file.generate_launch_description()
     arguments = [a.args[0] for a in description.args[0][:-1]]
-    assert arguments == ['scenario', 'mode', 'strategy', 'out', 'auth', 'keys']
+    assert arguments == ['scenario', 'mode', 'strategy', 'out', 'auth', 'keys', 'start']
     context = {'scenario': str(ROOT / 'scenarios' / 'head_on.yaml'), 'mode': 'lockstep',
-               'strategy': 'mvp', 'out': str(tmp_path), 'auth': 'true', 'keys': ''}
-    nodes = description.args[0][-1].kwargs['function'](context)
+               'strategy': 'mvp', 'out': str(tmp_path), 'auth': 'true', 'keys': '',
+               'start': 'all'}
+    launch_nodes = description.args[0][-1].kwargs['function']
+    nodes = launch_nodes(context)
+    # Each host its share of the same plan (docs/graph.md, "Over several hosts").
+    shares = {start: [(n.kwargs['executable'], n.kwargs['namespace'])
+                      for n in launch_nodes({**context, 'start': start})]
+              for start in ('world', 'B', 'A, B')}
+    assert shares == {'world': [('recorder', ''), ('world', '')], 'B': [('agent', '/B')],
+                      'A, B': [('agent', '/A'), ('agent', '/B')]}
+    with pytest.raises(ValueError, match='no agent C'):
+        launch_nodes({**context, 'start': 'A,C'})
     setup = (ROOT / 'ros_ws' / 'src' / 'fwca_sim' / 'setup.py').read_text()
     assert [n.kwargs['executable'] for n in nodes] == ['recorder', 'agent', 'agent', 'world']
     classes = {'recorder': RecorderNode, 'agent': AgentNode, 'world': WorldNode}

@@ -10,6 +10,7 @@ from datetime import datetime
 import json
 import os
 from pathlib import Path
+import shlex
 import shutil
 import subprocess
 import sys
@@ -126,8 +127,11 @@ def command_run(options):
         plan[0].parameters['foxglove_port'] = options.foxglove  # the recorder serves it
         print(f'fwca: Foxglove live view: open ws://127.0.0.1:{options.foxglove or "<port>"} '
               f'in Foxglove or Lichtblick', flush=True)
+    agent_prefix = shlex.split(options.agent_prefix or '')
     processes = [launcher.Process(node.name, node.executable, node.parameters, out, env,
-                                  namespace=node.namespace) for node in plan]
+                                  namespace=node.namespace,
+                                  prefix=agent_prefix if node.executable == 'agent' else ())
+                 for node in plan]
     world = processes[-1]
     restarted = []  # agent processes that died and were started again (their CPU counts too)
     monitor = Monitor(env.get('ROS_DOMAIN_ID')).start()
@@ -177,7 +181,7 @@ def _restart(died, epoch, out, env):
     base = died.name.split('.')[0]
     return launcher.Process(f'{base}.{epoch}', died.executable,
                             {**died.parameters, 'epoch': epoch}, out, env,
-                            namespace=died.namespace)
+                            namespace=died.namespace, prefix=died.prefix)
 
 
 def _datalink_keys(options, agents):
@@ -563,6 +567,10 @@ def build_parser():
                      'DIR/run.mcap.foxglove)')
     run.add_argument('--domain-id', type=int, default=None,
                      help="ROS_DOMAIN_ID for the run (default: the environment's)")
+    run.add_argument('--agent-prefix', metavar='COMMAND', default=None,
+                     help="a command line put before every agent's executable, as launch_ros's "
+                     "Node prefix (e.g. 'nsenter --net=/proc/PID/ns/net' to run the agents in "
+                     'another network namespace: tools/two_hosts); it must exec the agent')
     run.add_argument('--restart-agents', action='store_true',
                      help='start an agent process that dies again, in a new epoch (its aircraft '
                      'holds its last command meanwhile, the others know it by surveillance '

@@ -100,17 +100,27 @@ def ros_args(parameters):
 class Process:
     """One node process of the graph."""
 
-    def __init__(self, name, executable, parameters, log_dir, env=None, namespace=None):
+    def __init__(self, name, executable, parameters, log_dir, env=None, namespace=None,
+                 prefix=()):
+        """Start the process.
+
+        :param prefix: a command line put before the executable (launch_ros's Node `prefix`),
+            e.g. ('nsenter', '--net=/proc/PID/ns/net') to run it in another network namespace;
+            it must exec the executable, so that signals reach the node itself
+        """
         self.name = name
         self.executable, self.parameters, self.namespace = executable, parameters, namespace
-        command = [str(executables_dir() / executable)] + ros_args(parameters)
+        self.prefix = tuple(prefix)
+        command = [*self.prefix, str(executables_dir() / executable)] + ros_args(parameters)
         if namespace:
             command += ['-r', f'__ns:={namespace}']
         self.log_path = Path(log_dir) / f'{name}.log'
         self._log = open(self.log_path, 'wb')
         self.cpu_seconds = None  # user + system CPU time, s, once it has exited
         self.popen = subprocess.Popen(command, stdout=self._log, stderr=subprocess.STDOUT,
-                                      stdin=subprocess.DEVNULL, env=env,
+                                      stdin=subprocess.DEVNULL,
+                                      env=None if env is None else node_environment(
+                                          env, executable),
                                       preexec_fn=_die_with_parent)
 
     def poll(self):
@@ -150,6 +160,18 @@ def graph_environment(domain_id=None):
     if domain_id is not None:
         env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+    return env
+
+
+def node_environment(env, executable):
+    """Return the environment of one node process out of the graph's.
+
+    Under a Fast DDS Discovery Server (ROS_DISCOVERY_SERVER set), a client learns only the
+    endpoints that match its own; the recorder finds its topics by graph introspection, as
+    `ros2 bag record -a` does, so it must be a Super Client, which learns them all.
+    """
+    if executable == 'recorder' and env.get('ROS_DISCOVERY_SERVER'):
+        return {**env, 'ROS_SUPER_CLIENT': 'TRUE'}
     return env
 
 

@@ -8,6 +8,10 @@ agent per cooperative aircraft (namespace /<id>) and the world, on a full ROS 2 
 Datalink authentication is on: `keys:=DIR` names the swarm's keys (DIR/keystore.json and each
 agent's DIR/<id>.key, docs/formats.md); without it fresh keys are made in OUT/keys.
 `auth:=false` turns it off, as `tools/fwca run --no-auth` does.
+
+Over several hosts (docs/graph.md, "Over several hosts"), each host starts its share of the same
+plan: `start:=world` the recorder and the world, `start:=A,B` the agents of aircraft A and B;
+`start:=all` (the default) everything.
 """
 
 from argparse import Namespace
@@ -43,9 +47,35 @@ def _nodes(context):
     rate = 1.0 if mode == 'realtime' else 0.0
     plan = graph_plan(scenario, config_dir(), agents, mode, rate, out / 'run.mcap', metadata,
                       {'strategy': strategy} if strategy else None, keys)
+    share = _share(LaunchConfiguration('start').perform(context), agents)
     return [Node(package='fwca_sim', executable=node.executable, name=node.executable,
-                 namespace=node.namespace or '', parameters=[node.parameters], output='screen')
-            for node in plan]
+                 namespace=node.namespace or '', parameters=[node.parameters], output='screen',
+                 additional_env=_own_environment(node.executable))
+            for node in plan if share(node)]
+
+
+def _own_environment(executable):
+    """Return what a node's environment adds to the launch's (launcher.node_environment)."""
+    import os
+
+    from fwca_sim.launcher import node_environment
+    env = dict(os.environ)
+    return {k: v for k, v in node_environment(env, executable).items() if env.get(k) != v}
+
+
+def _share(start, agents):
+    """Return whether a NodePlan is this host's to start, by the `start` argument."""
+    if start == 'all':
+        return lambda node: True
+    if start == 'world':
+        return lambda node: node.executable != 'agent'
+    ids = [name.strip() for name in start.split(',') if name.strip()]
+    unknown = sorted(set(ids) - set(agents))
+    if not ids or unknown:
+        raise ValueError(f"start:={start}: expected all, world or agent ids out of "
+                         f"{','.join(agents)}" + (f"; no agent {', '.join(unknown)}"
+                                                  if unknown else ''))
+    return lambda node: node.executable == 'agent' and node.parameters['id'] in ids
 
 
 def generate_launch_description():
@@ -62,6 +92,9 @@ def generate_launch_description():
                               description='datalink authentication (true or false)'),
         DeclareLaunchArgument('keys', default_value='',
                               description="the swarm's keys folder (default: fresh, OUT/keys)"),
+        DeclareLaunchArgument('start', default_value='all',
+                              description="this host's share: all, world (world and recorder) "
+                              'or agent ids, comma-separated'),
         OpaqueFunction(function=_nodes),
     ])
 
