@@ -41,6 +41,15 @@ def test_sim_with_a_bad_override_creates_nothing(tmp_path, capsys, option, value
     assert not out.exists()
 
 
+def test_run_with_no_agents_per_process_starts_nothing(tmp_path, capsys):
+    """--agents-per-process 0: exit 2 before the output folder or any process exists."""
+    out = tmp_path / 'out'
+    assert _exit_code(['run', 'head_on', '--agents-per-process', '0', '--out', str(out)]) == \
+        cli.EXIT_BAD_INPUT
+    assert capsys.readouterr().err.strip() == '--agents-per-process: must be >= 1, got 0'
+    assert not out.exists()
+
+
 def test_an_unknown_scenario_name_lists_the_available_ones(capsys):
     """The message names every scenario in scenarios/."""
     assert _exit_code(['sim', 'head_onn']) == cli.EXIT_BAD_INPUT

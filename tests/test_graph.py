@@ -91,6 +91,26 @@ def test_every_aircraft_has_its_own_agent_process(graph_runs):
     assert {f'agent_{i}' for i in 'ABCD'} <= set(info['cpu_seconds'])
 
 
+def test_agents_sharing_processes_fly_as_agents_of_their_own(tmp_path, graph_env):
+    """--agents-per-process 3: four agents in two processes (3 + 1), the engine's summary.
+
+    Each node takes its own parameters from its process's parameter file, by name.
+    """
+    out = tmp_path / 'composed'
+    fwca(['run', 'four_aircraft', '--agents-per-process', '3', '--out', str(out)], graph_env)
+    summary = json.loads((out / 'summary.json').read_text())
+    assert comparable(summary) == comparable(engine_summary('four_aircraft'))
+    info = json.loads((out / 'processes.json').read_text())
+    assert [name for name in info['cpu_seconds'] if name.startswith('agent')] == [
+        'agents_1', 'agents_2']
+    assert not list(out.glob('agent_*.log'))
+    logs = (out / 'agents_1.log').read_text()
+    assert all(f'[{i}.agent]: ' in logs for i in 'ABC') and '[D.agent]' not in logs
+    from fwca_core.recording import read_metadata
+    parameters = read_metadata(out / 'run.mcap')['node_parameters']
+    assert [parameters[f'agent_{i}']['id'] for i in 'ABCD'] == list('ABCD')
+
+
 def test_recording_loses_nothing(graph_runs):
     """Every publisher's messages are all in the file.
 

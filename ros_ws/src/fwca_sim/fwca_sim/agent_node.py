@@ -650,29 +650,51 @@ def _header(stamp):
     return Header(stamp=stamp, frame_id='map')
 
 
-def run_agent(node, executor):
-    """Work on every tick the world announces until it reports the end."""
-    while not node.datalink_ready():
+def run_agents(nodes, executor):
+    """Work on every tick the world announces, for each node, until it reports the end.
+
+    The nodes of one process share the executor; each works on its ticks as they become ready,
+    whatever the others do, so a process of several agents decides as the same agents would in
+    processes of their own.
+    """
+    while not all(node.datalink_ready() for node in nodes):
         executor.spin_once(timeout_sec=0.05)
-    while rclpy.ok() and not node.finished:
-        tick = node.ready()
-        if tick is None:
+    while rclpy.ok() and not all(node.finished for node in nodes):
+        worked = False
+        for node in nodes:
+            tick = None if node.finished else node.ready()
+            if tick is not None:
+                node.process(tick)
+                worked = True
+        if not worked:
             executor.spin_once(timeout_sec=0.05)
-            continue
-        node.process(tick)
-    node.close_books(executor)
-    node.get_logger().info(
-        f'{node.ticks_processed} ticks, {node.tick_cpu:.3f} s CPU on them, '
-        f'{time.process_time():.3f} s CPU in all; slowest tick {node.slowest[1]}: '
-        f'{node.slowest[0] * 1e3:.1f} ms ({node.slowest[2]}); the transport lost '
-        f'{node.transport_lost} datalink messages'
-        + (f' (the test hook made it lose {node.debug_losses})' if node.debug_lose_every else ''))
+    for node in nodes:
+        node.close_books(executor)
+        node.get_logger().info(
+            f'{node.ticks_processed} ticks, {node.tick_cpu:.3f} s CPU on them, '
+            f"{time.process_time():.3f} s CPU in all (the process's); slowest tick "
+            f'{node.slowest[1]}: {node.slowest[0] * 1e3:.1f} ms ({node.slowest[2]}); the '
+            f'transport lost {node.transport_lost} datalink messages'
+            + (f' (the test hook made it lose {node.debug_losses})'
+               if node.debug_lose_every else ''))
     spin_for(executor, FINAL_DRAIN_S)
 
 
 def main(args=None):
-    """Entry point of `ros2 run fwca_sim agent`."""
-    return node_main(AgentNode, run_agent, args)
+    """Entry point of `ros2 run fwca_sim agent`.
+
+    `agent [NAMESPACE ...] --ros-args ...`: with no namespace, one agent node, its parameters
+    on the command line (-p id:=A -r __ns:=/A). With namespaces (/A /B ...), one agent node in
+    each, all in this process (run --agents-per-process), each taking its parameters from a
+    parameter file (--params-file) under its fully qualified name, /A/agent.
+    """
+    from rclpy.utilities import remove_ros_args
+    namespaces = remove_ros_args(sys.argv if args is None else args)[1:]
+    if namespaces:
+        def AgentNodes():  # noqa: N802 - named as the class: node_main reports it by name
+            return [AgentNode(namespace=namespace) for namespace in namespaces]
+        return node_main(AgentNodes, run_agents, args)
+    return node_main(AgentNode, lambda node, executor: run_agents([node], executor), args)
 
 
 if __name__ == '__main__':

@@ -120,7 +120,7 @@ def command_run(options):
     if options.restart_agents:
         overrides['silent_as_non_cooperative'] = True
     plan = launcher.graph_plan(scenario, config_dir(), agents, world_mode, rate, mcap_path,
-                               metadata, overrides, keys)
+                               metadata, overrides, keys, options.agents_per_process)
     if options.restart_agents:
         plan[-1].parameters['reannounce_s'] = REANNOUNCE_S
     if options.foxglove is not None:
@@ -128,8 +128,7 @@ def command_run(options):
         print(f'fwca: Foxglove live view: open ws://127.0.0.1:{options.foxglove or "<port>"} '
               f'in Foxglove or Lichtblick', flush=True)
     agent_prefix = shlex.split(options.agent_prefix or '')
-    processes = [launcher.Process(node.name, node.executable, node.parameters, out, env,
-                                  namespace=node.namespace,
+    processes = [launcher.Process(node, out, env,
                                   prefix=agent_prefix if node.executable == 'agent' else ())
                  for node in plan]
     world = processes[-1]
@@ -178,10 +177,7 @@ def _restart(died, epoch, out, env):
           f'(epoch {epoch}); its aircraft holds its last command meanwhile', file=sys.stderr,
           flush=True)
     died.stop()
-    base = died.name.split('.')[0]
-    return launcher.Process(f'{base}.{epoch}', died.executable,
-                            {**died.parameters, 'epoch': epoch}, out, env,
-                            namespace=died.namespace, prefix=died.prefix)
+    return launcher.Process(died.plan.in_epoch(epoch), out, env, prefix=died.prefix)
 
 
 def _datalink_keys(options, agents):
@@ -278,6 +274,8 @@ def _check_overrides(options):
         problems.append(f'--loss: must be in [0, 1], got {options.loss}')
     if options.seed is not None and options.seed < 0:
         problems.append(f'--seed: must be >= 0, got {options.seed}')
+    if getattr(options, 'agents_per_process', 1) < 1:
+        problems.append(f'--agents-per-process: must be >= 1, got {options.agents_per_process}')
     problems += _strategy_problems(options.strategy)
     if problems:
         print('\n'.join(problems), file=sys.stderr)
@@ -567,6 +565,10 @@ def build_parser():
                      'DIR/run.mcap.foxglove)')
     run.add_argument('--domain-id', type=int, default=None,
                      help="ROS_DOMAIN_ID for the run (default: the environment's)")
+    run.add_argument('--agents-per-process', type=int, default=1, metavar='K',
+                     help='run K agent nodes in each agent process, as a ROS component '
+                     'container does (default 1: one process per aircraft); the results are '
+                     'the same either way')
     run.add_argument('--agent-prefix', metavar='COMMAND', default=None,
                      help="a command line put before every agent's executable, as launch_ros's "
                      "Node prefix (e.g. 'nsenter --net=/proc/PID/ns/net' to run the agents in "

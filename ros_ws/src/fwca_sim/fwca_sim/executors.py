@@ -33,11 +33,12 @@ def make_executor():
 
 
 def node_main(make_node, work, args=None):
-    """Run one node's life and return its exit code: the shared body of the nodes' mains.
+    """Run one process's nodes' life and return its exit code: the shared body of the mains.
 
-    rclpy.init, build the node, spin it in `work(node, executor)`, shut down. Bad configuration
-    exits 2 (its problems printed), a lockstep partner that stopped answering 3, Ctrl-C 0, or
-    130 when it comes during start-up (the context is invalidated midway).
+    rclpy.init, build the node (or the list of nodes make_node returns), spin them in
+    `work(node or nodes, executor)`, shut down. Bad configuration exits 2 (its problems
+    printed), a lockstep partner that stopped answering 3, Ctrl-C 0, or 130 when it comes
+    during start-up (the context is invalidated midway).
     """
     import sys
 
@@ -47,11 +48,13 @@ def node_main(make_node, work, args=None):
     from fwca_core.errors import ConfigError
 
     rclpy.init(args=args)
-    node = None
+    made = []
     try:
         node = make_node()
+        made = node if isinstance(node, list) else [node]
         executor = make_executor()
-        executor.add_node(node)
+        for each in made:
+            executor.add_node(each)
         work(node, executor)
     except ConfigError as error:
         print('\n'.join(error.problems), file=sys.stderr)
@@ -66,7 +69,7 @@ def node_main(make_node, work, args=None):
             raise
         return 130
     finally:
-        if node is not None:
-            node.destroy_node()
+        for each in made:
+            each.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -4,7 +4,7 @@ Every child gets SIGTERM if this process dies (PR_SET_PDEATHSIG), so none outliv
 """
 
 import ctypes
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import json
 import os
 from pathlib import Path
@@ -12,21 +12,40 @@ import signal
 import subprocess
 import time
 
+import yaml
+
 PR_SET_PDEATHSIG = 1
 
 
 @dataclass(frozen=True)
 class NodePlan:
-    """One process of the graph: its name, executable (lib/fwca_sim), parameters, namespace."""
+    """One process of the graph: its name, executable (lib/fwca_sim), parameters, namespace.
+
+    A process of several agent nodes (run --agents-per-process) has `members`, the NodePlan of
+    each of its nodes, and no parameters or namespace of its own.
+    """
 
     name: str
     executable: str
     parameters: dict
     namespace: str | None = None
+    members: tuple['NodePlan', ...] = ()
+
+    def nodes(self):
+        """Return the NodePlans of the nodes this process runs: its members, or itself."""
+        return self.members or (self,)
+
+    def in_epoch(self, epoch):
+        """Return this plan for a process started again in `epoch` (run --restart-agents)."""
+        name = f"{self.name.split('.')[0]}.{epoch}"
+        if self.members:
+            return replace(self, name=name, members=tuple(m.in_epoch(epoch)
+                                                          for m in self.members))
+        return replace(self, name=name, parameters={**self.parameters, 'epoch': epoch})
 
 
 def graph_plan(scenario, config_dir, agents, world_mode, rate, recording, metadata,
-               agent_overrides=None, keys=None):
+               agent_overrides=None, keys=None, agents_per_process=1):
     """Return the NodePlans of a run: recorder, one agent per id, world (start in that order).
 
     The one description of the graph: `tools/fwca run` starts it as processes, and
@@ -38,6 +57,8 @@ def graph_plan(scenario, config_dir, agents, world_mode, rate, recording, metada
     :param agent_overrides: further agent parameters (seed, latency, strategy...)
     :param keys: the folder of the swarm's keystore.json and each agent's <id>.key
         (fwca_core.authentication), or None: datalink authentication off
+    :param agents_per_process: agent nodes per process, in the order of `agents` (1: one
+        process per aircraft, the default); a process of several is named agents_<k>, k from 1
     """
     from fwca_core.authentication import KEYSTORE_FILE, signing_key_file
 
@@ -52,6 +73,10 @@ def graph_plan(scenario, config_dir, agents, world_mode, rate, recording, metada
             'config_dir': str(config_dir), 'mode': world_mode, 'agent_count': len(agents),
             'wait_for_recorders': 1, **authentication, **(agent_overrides or {})},
             f'/{aircraft_id}'))
+    if agents_per_process > 1:
+        plan = [NodePlan(f'agents_{k + 1}', 'agent', {},
+                         members=tuple(plan[start:start + agents_per_process]))
+                for k, start in enumerate(range(0, len(plan), agents_per_process))]
     plan.append(NodePlan('world', 'world', {
         'scenario_file': str(scenario.source), 'config_dir': str(config_dir),
         'real_time_factor': rate, 'wait_for_subscribers': 1, 'mode': world_mode,
@@ -60,7 +85,8 @@ def graph_plan(scenario, config_dir, agents, world_mode, rate, recording, metada
     recorder_metadata = {**metadata, 'ros_distro': os.environ.get('ROS_DISTRO', 'jazzy'),
                          'rmw_implementation': os.environ.get('RMW_IMPLEMENTATION',
                                                               'rmw_fastrtps_cpp'),
-                         'node_parameters': {node.name: node.parameters for node in plan}}
+                         'node_parameters': {node.name: node.parameters for process in plan
+                                             for node in process.nodes()}}
     plan.insert(0, NodePlan('recorder', 'recorder', {
         'output': str(recording), 'topics': recorded(scenario.aircraft_ids, agents),
         'metadata': json.dumps(recorder_metadata), 'stop_when_quiet': 1.0}))
@@ -100,27 +126,36 @@ def ros_args(parameters):
 class Process:
     """One node process of the graph."""
 
-    def __init__(self, name, executable, parameters, log_dir, env=None, namespace=None,
-                 prefix=()):
-        """Start the process.
+    def __init__(self, plan, log_dir, env=None, prefix=()):
+        """Start the process of a NodePlan, its log in log_dir/<name>.log.
 
         :param prefix: a command line put before the executable (launch_ros's Node `prefix`),
             e.g. ('nsenter', '--net=/proc/PID/ns/net') to run it in another network namespace;
             it must exec the executable, so that signals reach the node itself
         """
-        self.name = name
-        self.executable, self.parameters, self.namespace = executable, parameters, namespace
+        self.plan, self.name, self.executable = plan, plan.name, plan.executable
         self.prefix = tuple(prefix)
-        command = [*self.prefix, str(executables_dir() / executable)] + ros_args(parameters)
-        if namespace:
-            command += ['-r', f'__ns:={namespace}']
-        self.log_path = Path(log_dir) / f'{name}.log'
+        command = [*self.prefix, str(executables_dir() / plan.executable)]
+        if plan.members:
+            # One node per namespace given before --ros-args; each finds its own parameters in
+            # a ROS parameter file by its fully qualified name (/<id>/agent).
+            parameters_file = Path(log_dir) / f'{plan.name}.parameters.yaml'
+            parameters_file.write_text(yaml.safe_dump(
+                {f'{m.namespace}/{m.executable}': {'ros__parameters': m.parameters}
+                 for m in plan.members}, sort_keys=False))
+            command += [m.namespace for m in plan.members]
+            command += ['--ros-args', '--params-file', str(parameters_file)]
+        else:
+            command += ros_args(plan.parameters)
+            if plan.namespace:
+                command += ['-r', f'__ns:={plan.namespace}']
+        self.log_path = Path(log_dir) / f'{plan.name}.log'
         self._log = open(self.log_path, 'wb')
         self.cpu_seconds = None  # user + system CPU time, s, once it has exited
         self.popen = subprocess.Popen(command, stdout=self._log, stderr=subprocess.STDOUT,
                                       stdin=subprocess.DEVNULL,
                                       env=None if env is None else node_environment(
-                                          env, executable),
+                                          env, plan.executable),
                                       preexec_fn=_die_with_parent)
 
     def poll(self):
