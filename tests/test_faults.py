@@ -4,6 +4,7 @@ import json
 import re
 
 from mcap.reader import make_reader
+import pytest
 from test_graph import fwca, kill_mid_run, killed_run_stops_cleanly
 
 from fwca_sim.convert import peek_datalink_epoch
@@ -63,26 +64,34 @@ def _datalink_epochs(path):
     return counts
 
 
-def test_a_killed_agent_restarts_in_a_new_epoch_and_lockstep_completes(tmp_path, graph_env):
+@pytest.mark.parametrize('marker, options, process, epoch_1', [
+    ("id:='C'", (), 'agent_C', {'C'}),
+    ('agents_2.parameters', ('--agents-per-process', '2'), 'agents_2', {'C', 'D'}),
+], ids=['own-process', 'two-per-process'])
+def test_a_killed_agent_restarts_in_a_new_epoch_and_lockstep_completes(
+        tmp_path, graph_env, marker, options, process, epoch_1):
     """Run --restart-agents, lockstep: SIGKILL agent C mid-run; it comes back in epoch 1.
 
     The world waits for it (announcing the tick again), its aircraft holds its last command
     meanwhile, its new messages (sequence from 1 again) are not taken for replays, and the run
-    completes with exit 0.
+    completes with exit 0. With two agents per process, the process of C and D dies and comes
+    back whole, both agents in epoch 1.
     """
     code, stderr, _, out = kill_mid_run(
-        tmp_path, graph_env, "id:='C'", ('four_aircraft', '--restart-agents', '--agent-param',
-                                         'debug_tick_delay=0.03'))
+        tmp_path, graph_env, marker, ('four_aircraft', '--restart-agents', '--agent-param',
+                                      'debug_tick_delay=0.03', *options),
+        agents=2 if options else 4)
     assert code == 0, stderr
-    assert 'the agent_C process exited with code -9; starting it again (epoch 1)' in stderr
+    assert f'the {process} process exited with code -9; starting it again (epoch 1)' in stderr
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['completed']
     epochs = _datalink_epochs(out / 'run.mcap')
-    assert epochs.get(('C', 0), 0) > 0 and epochs.get(('C', 1), 0) > 0, epochs
+    assert {sender for sender, epoch in epochs if epoch == 1} == epoch_1, epochs
+    assert all(epochs.get((sender, 0), 0) > 0 for sender in 'ABCD'), epochs
     assert summary['authentication']['dropped'] == 0  # no new-epoch message taken for a replay
     assert summary['transport'] == {'lost': 0}
     processes = json.loads((out / 'processes.json').read_text())['cpu_seconds']
-    assert 'agent_C' in processes and 'agent_C.1' in processes
+    assert process in processes and f'{process}.1' in processes
 
 
 def test_others_know_a_restarting_agent_by_surveillance_until_they_hear_it(tmp_path,

@@ -259,12 +259,14 @@ def test_bad_scenario_exits_2_before_any_process_starts(tmp_path, graph_env):
     assert result.returncode == 2 and '--loss' in result.stderr and not out.exists()
 
 
-def kill_mid_run(tmp_path, env, marker, run_args=('four_aircraft', '--mode', 'realtime')):
+def kill_mid_run(tmp_path, env, marker, run_args=('four_aircraft', '--mode', 'realtime'),
+                 agents=4):
     """Start `fwca run`, SIGKILL its child process whose command line holds `marker` mid-flight.
 
+    :param agents: the agent processes the run starts
     Returns (the run's exit code, its stderr, the pids of its children, the run's folder).
     """
-    return faults.kill_mid_run(CLI, run_args, tmp_path / 'killed', marker, env)
+    return faults.kill_mid_run(CLI, run_args, tmp_path / 'killed', marker, env, agents)
 
 
 def killed_run_stops_cleanly(tmp_path, env, marker, process):
