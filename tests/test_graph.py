@@ -218,6 +218,17 @@ def test_baseline_through_the_graph_loses_separation(tmp_path, graph_env):
         assert not list(out.glob('agent_*.log'))
 
 
+def test_a_graph_beyond_loopback_discovery_gets_a_discovery_server():
+    """More participants than rmw_fastrtps's 32 loopback peers: a server, unless told else."""
+    from fwca_sim.launcher import LOCALHOST_PARTICIPANTS, needs_discovery_server
+    local = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    assert not needs_discovery_server(local, LOCALHOST_PARTICIPANTS)
+    assert needs_discovery_server(local, LOCALHOST_PARTICIPANTS + 1)
+    for told in ({'ROS_DISCOVERY_SERVER': '10.0.0.1:11811'}, {'ROS_STATIC_PEERS': '10.0.0.2'},
+                 {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}):
+        assert not needs_discovery_server({**local, **told}, 100)
+
+
 @pytest.mark.parametrize('discovery', [[], ['--discovery-server']],
                          ids=['multicast', 'discovery-server'])
 def test_agents_on_another_host_fly_the_one_host_run(tmp_path, graph_env, project_root,

@@ -128,6 +128,14 @@ def command_run(options):
         print(f'fwca: Foxglove live view: open ws://127.0.0.1:{options.foxglove or "<port>"} '
               f'in Foxglove or Lichtblick', flush=True)
     agent_prefix = shlex.split(options.agent_prefix or '')
+    server = None
+    if options.discovery_server or launcher.needs_discovery_server(env, len(plan) + 1):
+        # + 1: the monitor of this process is a participant too
+        server = launcher.DiscoveryServer(options.discovery_server or '127.0.0.1', out)
+        env = server.client_environment(env)
+        os.environ['ROS_DISCOVERY_SERVER'] = server.address  # for the monitor
+        print(f'fwca: discovery through a Discovery Server at {server.address} '
+              f'({len(plan) + 1} participants)', flush=True)
     processes = [launcher.Process(node, out, env,
                                   prefix=agent_prefix if node.executable == 'agent' else ())
                  for node in plan]
@@ -158,6 +166,8 @@ def command_run(options):
         return 130
     finally:
         monitor.stop()
+        if server is not None:
+            server.stop()
         if scratch is not None:
             scratch.cleanup()  # the run's own signing keys are used once, then gone
     summary = _summarise(mcap_path, out)
@@ -565,6 +575,11 @@ def build_parser():
                      'DIR/run.mcap.foxglove)')
     run.add_argument('--domain-id', type=int, default=None,
                      help="ROS_DOMAIN_ID for the run (default: the environment's)")
+    run.add_argument('--discovery-server', metavar='HOST[:PORT]', default=None,
+                     help='discover through a Fast DDS Discovery Server this run starts at '
+                     'HOST:PORT (no port: a free one) instead of multicast or loopback peers; '
+                     'used on its own on 127.0.0.1 when the graph has more participants than '
+                     'loopback discovery reaches (32)')
     run.add_argument('--agents-per-process', type=int, default=1, metavar='K',
                      help='run K agent nodes in each agent process, as a ROS component '
                      'container does (default 1: one process per aircraft); the results are '

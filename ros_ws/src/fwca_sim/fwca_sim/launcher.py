@@ -210,6 +210,71 @@ def node_environment(env, executable):
     return env
 
 
+# rmw_fastrtps's loopback discovery reaches participants 0 to 31 of a host and domain only
+# (docs/graph.md, "Discovery"): a larger graph on one host needs a Discovery Server.
+LOCALHOST_PARTICIPANTS = 32
+DISCOVERY_SERVER_PORT = 11811  # Fast DDS's default
+
+
+def needs_discovery_server(env, participants):
+    """Return whether loopback discovery cannot find all `participants` of a run."""
+    return (participants > LOCALHOST_PARTICIPANTS
+            and env.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST'
+            and not env.get('ROS_DISCOVERY_SERVER') and not env.get('ROS_STATIC_PEERS'))
+
+
+def _free_udp_port(host):
+    import socket
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind((host, 0))
+        return probe.getsockname()[1]
+
+
+class DiscoveryServer:
+    """A Fast DDS Discovery Server for one run (`fast-discovery-server`), and its clients' env.
+
+    Discovery becomes a star: each participant talks to the server, not to every other one, so
+    neither the 32-participant loopback range nor the all-to-all announcements limit the graph.
+    The wheels' server finds its libraries in the venv's wheel folders; on a full ROS install
+    it is on PATH.
+    """
+
+    def __init__(self, address, log_dir):
+        """Start it; address 'HOST[:PORT]' (no port: a free one, so that runs do not meet)."""
+        import shutil
+        import sys
+        host, _, port = address.partition(':')
+        port = int(port) if port else _free_udp_port(host)
+        self.address = f'{host}:{port}'
+        venv_server = Path(sys.prefix) / 'bin' / 'fast-discovery-server'
+        executable = shutil.which('fast-discovery-server') or str(venv_server)
+        site = Path(sys.prefix) / 'lib' / f'python{sys.version_info[0]}.{sys.version_info[1]}'
+        env = dict(os.environ)
+        env['LD_LIBRARY_PATH'] = ':'.join(filter(None, [
+            str(Path(sys.prefix) / 'lib'), str(site / 'site-packages' / 'ros_fastrtps.libs'),
+            env.get('LD_LIBRARY_PATH')]))
+        self._log = open(Path(log_dir) / 'discovery_server.log', 'wb')
+        self.popen = subprocess.Popen([executable, '-i', '0', '-l', host, '-p', str(port)],
+                                      stdout=self._log, stderr=subprocess.STDOUT,
+                                      stdin=subprocess.DEVNULL, env=env,
+                                      preexec_fn=_die_with_parent)
+
+    def client_environment(self, env):
+        """Return `env` for a client of this server."""
+        return {**env, 'ROS_DISCOVERY_SERVER': self.address}
+
+    def stop(self):
+        """Stop the server."""
+        if self.popen.poll() is None:
+            self.popen.terminate()
+            try:
+                self.popen.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait()
+        self._log.close()
+
+
 def wait_all(processes, timeout):
     """Wait up to `timeout` s for every process to exit by itself."""
     deadline = time.monotonic() + timeout
