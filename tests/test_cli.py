@@ -58,3 +58,16 @@ def test_an_unknown_scenario_name_lists_the_available_ones(capsys):
     for name in ('crossing', 'eight_aircraft', 'formation', 'four_aircraft', 'head_on',
                  'rear_end'):
         assert name in err
+
+
+@pytest.mark.parametrize('argv, passed', [
+    (['test', '-k', 'graph or cli', '-x'], ['-k', 'graph or cli', '-x']),
+    (['test', '--', '-k', 'graph'], ['-k', 'graph']),
+    (['test', 'tests/test_cli.py'], ['tests/test_cli.py']),
+])
+def test_test_passes_pytest_arguments_in_their_order(monkeypatch, argv, passed):
+    """`tools/fwca test -k EXPRESSION`: the expression stays after its -k."""
+    seen = []
+    monkeypatch.setattr(cli, 'command_test', lambda options: seen.append(options.pytest_args))
+    cli.main(argv)
+    assert seen == [passed]

@@ -703,8 +703,11 @@ def main(argv=None):
     """Entry point of tools/fwca."""
     parser = build_parser()
     options, unknown = parser.parse_known_args(argv)
-    if unknown and options.command == 'test':
-        options.pytest_args += unknown  # pytest's own flags pass through
+    if options.command == 'test':
+        # pytest's own arguments pass through in their order (-k EXPRESSION stays a pair)
+        given = list(sys.argv[1:] if argv is None else argv)
+        rest = given[given.index('test') + 1:]
+        options.pytest_args = rest[1:] if rest[:1] == ['--'] else rest
     elif unknown:
         parser.error(f'unrecognized arguments: {" ".join(unknown)}')
     try:
