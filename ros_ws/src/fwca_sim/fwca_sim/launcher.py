@@ -211,9 +211,8 @@ def node_environment(env, executable):
 
 
 # rmw_fastrtps's loopback discovery reaches participants 0 to 31 of a host and domain only
-# (docs/graph.md, "Discovery"): a larger graph on one host needs a Discovery Server.
+# (docs/graph.md, "Over several hosts"): a larger graph on one host needs a Discovery Server.
 LOCALHOST_PARTICIPANTS = 32
-DISCOVERY_SERVER_PORT = 11811  # Fast DDS's default
 
 
 def needs_discovery_server(env, participants):
