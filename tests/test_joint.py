@@ -6,15 +6,18 @@ import math
 import numpy as np
 import pytest
 
+from fwca_core import dynamics
 from fwca_core.algorithm_config import load_algorithm_config
 from fwca_core.belief import TrajectoryMessage
+from fwca_core.campaign import encounter_scenario, find_unit, load_spec
 from fwca_core.engine import Engine
 from fwca_core.flight import AutopilotCommand
-from fwca_core.paths import config_dir, scenarios_dir
-from fwca_core.prediction import present_motion
+from fwca_core.paths import config_dir, project_root, scenarios_dir
+from fwca_core.prediction import maneuver_request, predict, predict_with_lead, present_motion
 from fwca_core.scenario import load_scenario
 from fwca_core.strategies import REGISTRY, strategy_names
 from fwca_core.strategies.joint import (
+    activation_lead_points,
     decode_intent,
     encode_intent,
     extended_range,
@@ -25,6 +28,7 @@ from fwca_core.strategies.joint import (
     rotated_offsets,
 )
 from fwca_core.summary import pairwise_minima
+from fwca_core.tick import OwnState
 
 SIX = ('head_on', 'crossing', 'rear_end', 'four_aircraft', 'formation', 'eight_aircraft')
 MARGIN = 5.0  # m: the paper's six scenarios are kept by at least this much (issue acceptance)
@@ -116,13 +120,69 @@ def test_runs_are_deterministic():
 
 
 def test_agreement_on_a_perfect_link():
-    """Every assumption made at a commitment matches what the member then committed."""
+    """Every assumption made at an activation matches what the member then committed."""
     for name in ('four_aircraft', 'eight_aircraft'):
         scenario = load_scenario(scenarios_dir() / f'{name}.yaml', config_dir())
         engine, _ = fly(scenario, latency=0.0, jitter=0.0, loss=0.0)
         checks = sum(agent.agreement_checks for agent in engine.agent_list)
         assert checks > 0
         assert sum(agent.disagreements for agent in engine.agent_list) == 0
+
+
+# Datalink-grid encounters (seed 2027) that disagreed on a perfect link before the options
+# were predicted from the activation instant and commitments kept their accepted margins: 2,
+# 8 and 20 disagreements. Rings: only a deterministic rule resolves them.
+DISAGREED = ('ring-000181', 'ring-000130', 'ring-000137')
+
+
+@pytest.mark.parametrize('encounter', DISAGREED)
+def test_dense_rings_agree_at_every_activation_on_a_perfect_link(encounter):
+    """Rings of 3, 9 and 14 on a perfect link: no member commits what others did not assume."""
+    spec = load_spec(project_root() / 'config' / 'campaigns' / 'link_grid_joint.yaml',
+                     config_dir())
+    grid = next(c for c in spec.conditions if c.latency == 0.0 and c.loss == 0.0)
+    scenario = encounter_scenario(spec, spec.unit(find_unit(spec, encounter)), grid,
+                                  config_dir())
+    engine, result = fly(scenario)
+    assert sum(agent.agreement_checks for agent in engine.agent_list) > 0
+    assert sum(agent.disagreements for agent in engine.agent_list) == 0
+    assert closest(result) >= scenario.safe_distance
+
+
+def test_options_start_where_a_commitment_on_them_would_begin(algorithm):
+    """predict_with_lead: the present command for the lead, then each option from there.
+
+    With no lead it is `predict` of the rows; with a lead of one sample every row shares the
+    present row's first sample, and an option is `predict` of that option's request from the
+    state the present flight reaches (one RK4 step of the prediction step).
+    """
+    scenario = load_scenario(scenarios_dir() / 'head_on.yaml', config_dir())
+    engine = Engine(scenario, config_dir(), strategy='joint')
+    agent, world, i = engine.agents['A'], engine.world, engine.world.index['A']
+    own = OwnState(i, world.states[i], world.commands[i], world.plans[i],
+                   world.states[i][:3], world.states[i][3:6])  # position, velocity unused
+    agent.pool = [style.id for style in algorithm.maneuvers]  # as with an aircraft in range
+    plan = agent.prediction_plan(own)
+    horizon, points = algorithm.prediction_horizon_s, algorithm.prediction_points
+    step = horizon / points
+    assert activation_lead_points(algorithm) == 1
+    (unled,) = predict_with_lead([plan], horizon, points, 0)
+    styles = [row for row in plan.rows if row is not None]
+    assert len(styles) == len(algorithm.maneuvers)
+    direct = predict([maneuver_request(own.state, agent.params, own.command, style,
+                                       agent.cruise_speed) for style in styles], horizon, points)
+    assert np.allclose(unled[:len(styles)], direct, atol=1e-9)
+    (led,) = predict_with_lead([plan], horizon, points, 1)
+    present = len(plan.rows) - 1  # not active: the last row is what it flies now
+    assert np.allclose(led[present], unled[present], atol=1e-9)
+    assert np.allclose(led[:, 0], led[present, 0], atol=1e-12)
+    reached = plan.present.state.copy()[None]
+    dynamics.fly_positions(reached, plan.present.command[None].copy(),
+                           plan.present.params[None].copy(), step, 1, np.empty((1, 1, 3)))
+    later = predict([maneuver_request(reached[0], agent.params, own.command, styles[0],
+                                      agent.cruise_speed)], horizon - step, points - 1)
+    assert np.allclose(led[0, 1:], later[0], atol=1e-9)
+    assert not np.allclose(led[0], unled[0], atol=0.01)  # the lead moves the options
 
 
 def _write(tmp_path, name, safe, aircraft, duration=14.0, dsd=None, events=None):
@@ -247,7 +307,9 @@ class _ForcedAgent(JointAgent):
     def act(self, now, ids, own):
         if abs(now - 6.5) < 1e-6:
             decision = self.decide(now, ids)
-            command = self._commit(now, decision, self.FORCED[self.id], 'activation')
+            forced, own = self.FORCED[self.id], self.belief.own
+            command = self._commit(now, decision, forced, 'activation', own.of(forced),
+                                   own.time)
             self.commanded_now = True
             return command
         return super().act(now, ids, own)

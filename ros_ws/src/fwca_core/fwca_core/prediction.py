@@ -87,6 +87,65 @@ def predict(requests: Sequence[PredictionRequest], horizon: float, points: int) 
     return out
 
 
+@dataclass(frozen=True)
+class PredictionPlan:
+    """One aircraft's trajectories to predict with a lead (`predict_with_lead`).
+
+    present: the PredictionRequest of what it flies if nothing changes; rows: the trajectories
+    in their output order, each None (the present flight), RECOVERY (back to `hold_row`) or a
+    ManeuverStyle; cruise_speed: m/s, the speed the autothrottle holds.
+    """
+
+    present: PredictionRequest
+    rows: list
+    cruise_speed: float
+    hold_row: np.ndarray
+
+
+def predict_with_lead(plans: Sequence[PredictionPlan], horizon: float, points: int,
+                      lead_points: int) -> list[Floats]:
+    """Fly every plan; return one (rows, points, 3) ENU array, m, per plan.
+
+    Each aircraft flies its present command for the first `lead_points` samples (clipped to
+    0 ... points - 1); every row other than the present one starts there, from the state
+    the present flight reaches: the options as flown when committed that much later. With
+    lead_points 0 this is `predict` of the rows from the present state. Two compiled calls
+    for all the aircraft: the lead, then every row.
+    """
+    if not plans:
+        return []
+    step = horizon / points
+    lead = min(max(int(lead_points), 0), points - 1)
+    states = np.array([plan.present.state for plan in plans])
+    commands = np.array([plan.present.command for plan in plans])
+    params = np.array([plan.present.params for plan in plans])
+    first = np.empty((len(plans), lead, 3))
+    if lead:
+        dyn.fly_positions(states, commands, params, step, lead, first)
+    requests: list[PredictionRequest] = []
+    for plan, reached in zip(plans, states):
+        present = plan.present
+        for row in plan.rows:
+            if row is None:
+                requests.append(PredictionRequest(reached.copy(), present.params,
+                                                  present.command.copy()))
+            elif isinstance(row, str):  # RECOVERY
+                requests.append(recovery_request(reached, present.params, plan.hold_row))
+            else:
+                requests.append(maneuver_request(reached, present.params, present.command,
+                                                 row, plan.cruise_speed))
+    rest = predict(requests, horizon - lead * step, points - lead)
+    out: list[Floats] = []
+    start = 0
+    for k, plan in enumerate(plans):
+        rows = np.empty((len(plan.rows), points, 3))
+        rows[:, :lead] = first[k]
+        rows[:, lead:] = rest[start:start + len(plan.rows)]
+        start += len(plan.rows)
+        out.append(rows)
+    return out
+
+
 def present_motion(position: ArrayLike, velocity: ArrayLike, horizon: float,
                    points: int) -> Floats:
     """Return (1, points, 3): straight-line extrapolation of a non-cooperative aircraft, m ENU."""

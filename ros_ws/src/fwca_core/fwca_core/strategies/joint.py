@@ -54,10 +54,12 @@ from ..parameters import parameter
 from ..prediction import (
     CONTINUE,
     keep_predictions,
-    predict,
+    maneuver_request,
+    predict_with_lead,
+    PredictionPlan,
     present_motion,
+    RECOVERY,
     recovery_request,
-    requests_for,
     uncertainty_radius,
 )
 from .base import AircraftSetup, Strategy
@@ -102,6 +104,9 @@ class JointParameters:
         low=0.0, high=60.0))
     separation_margin_m: float = field(default=10.0, metadata=parameter(
         'kept beyond the threshold (MASD plus the lag allowance) in every decision, m',
+        low=0.0))
+    switch_tolerance_m: float = field(default=5.0, metadata=parameter(
+        'a commitment is kept while no margin falls this far below what it accepted, m',
         low=0.0))
     recovery_margin_m: float = field(default=5.0, metadata=parameter(
         'the way back must keep the threshold plus this to everyone in range, m', low=0.0))
@@ -191,6 +196,16 @@ def _first_intrusions(options, t0s, pairs, thresholds, ud_a, ud_b, step, points)
                 out[p] = t
                 break
     return out
+
+
+def activation_lead_points(algorithm: AlgorithmConfig) -> int:
+    """Return how many prediction samples pass before a decision on a message can commit.
+
+    A message is predicted after the activation of its tick, so the earliest commitment
+    decided on it is one activation period later: the options start there (rounded to the
+    prediction step; 1 at the default 10 Hz and 0.1 s).
+    """
+    return round(1.0 / (algorithm.activation_rate_hz * algorithm.prediction_step_s))
 
 
 def encode_intent(version: int, commit_time: float | None) -> bytes:
@@ -305,6 +320,8 @@ class JointAgent:
         self.belief = Belief(aircraft.id, algorithm.message_max_age_s, mailbox)
         self.history: deque = deque(maxlen=OWN_HISTORY)  # (OwnTrajectories, tag) as sent
         self.commitment = Commitment()
+        # {other id: PAD - threshold, m} the commitment was made with (the switch hysteresis)
+        self.accepted: dict[str, float] = {}
         self.commit_version = 0
         self.commit_time: float | None = None
         self.tag = CONTINUE
@@ -448,19 +465,29 @@ class JointAgent:
             if self.in_range or self.active else []
         return self.pool
 
-    def prediction_requests(self, own: 'OwnState') -> list:
-        """Return what to predict now (prediction.requests_for over the pool).
+    def prediction_plan(self, own: 'OwnState') -> 'PredictionPlan':
+        """Return what to predict now: the present flight, and the options from its lead.
 
-        After a command given at this very tick (the own state still shows the one before),
-        every option is predicted from its own command, and what follows them is the way
-        back to the plan: the recovery while active, else (just recovered) the plan itself.
+        The present row is what the aircraft flies if nothing changes: its plan, or while
+        active its maneuver (after a command given at this very tick, whose effect the own
+        state does not show yet, that command's row from the state it resets). Every other
+        row (the pool, and while active the way back to the plan) is built from the state
+        the present row reaches at the next activation instant: a decision taken on this
+        message commits then, so the options are what would then be flown.
         """
-        if not self.commanded_now:
-            return requests_for(self.pool, self.active, self.styles, own.state, self.params,
-                                own.command, own.plan, self.cruise_speed)
-        return requests_for(self.pool, '', self.styles, own.state, self.params, own.command,
-                            own.plan, self.cruise_speed)[:len(self.pool)] + \
-            [recovery_request(own.state, self.params, own.plan)]
+        state, params, plan = own.state, self.params, own.plan
+        styles = self.styles
+        if self.commanded_now:
+            present = recovery_request(state, params, plan) if not self.active else \
+                maneuver_request(state, params, own.command, styles[self.active],
+                                 self.cruise_speed)
+        else:
+            present = maneuver_request(state, params, own.command, None, self.cruise_speed)
+        rows: list = []
+        for style_id in self.pool:
+            rows.append(None if style_id == self.active else styles[style_id])
+        rows.append(RECOVERY if self.active else None)
+        return PredictionPlan(present, rows, self.cruise_speed, plan)
 
     def set_predictions(self, now: float, positions: Floats, own: 'OwnState'
                         ) -> TrajectoryMessage:
@@ -743,8 +770,9 @@ class JointAgent:
         if not self.active:
             if decision.own == 0 or not self._due(decision, now):
                 return None
-            return self._commit(now, decision, decision.nodes[self.id].names[decision.own],
-                                'activation')
+            own_node = decision.nodes[self.id]
+            return self._commit(now, decision, own_node.names[decision.own], 'activation',
+                                own_node.options[decision.own:decision.own + 1], own_node.t0)
         belief_own = self.belief.own
         assert belief_own.current is not None
         if belief_own.recovery is not None:
@@ -753,13 +781,19 @@ class JointAgent:
             if all(m >= self.parameters.recovery_margin_m for m in margins.values()):
                 return self._recover(now, own, margins)
         margins = self._against_all(decision, belief_own.current, belief_own.time, 'assigned')
-        if not margins or min(margins.values()) >= 0.0:
+        # Hysteresis (DAIDALUS): only a margin worse than the commitment accepted, by more
+        # than the tolerance, reopens it; the horizon sliding on and the others flying what
+        # was agreed move margins by a few metres, and must not make aircraft flip-flop.
+        tolerance = self.parameters.switch_tolerance_m
+        worse = [o for o, m in margins.items()
+                 if m < min(0.0, self.accepted.get(o, 0.0)) - tolerance]
+        if not worse:
             return None
         dwelt = now - self.commitment.since >= self.algorithm.min_dwell_s - 1e-9
         # A conflict with a committed aircraft of higher priority (smaller id), or with one
         # that does not coordinate, is this aircraft's to solve at once; a lower one switches.
-        outranked = any(m < 0.0 and (decision.nodes[o].kind == OBSTACLE or (
-            decision.nodes[o].kind == FIXED and o < self.id)) for o, m in margins.items())
+        outranked = any(decision.nodes[o].kind == OBSTACLE or (
+            decision.nodes[o].kind == FIXED and o < self.id) for o in worse)
         if not (dwelt or outranked):
             return None
         names = [CONTINUE, *belief_own.maneuvers]
@@ -769,22 +803,28 @@ class JointAgent:
         best = int(np.argmax(scores))
         if best == 0 or scores[best] < scores[0] + self.algorithm.switch_gain_m:
             return None
-        return self._commit(now, decision, names[best], 'switch')
+        return self._commit(now, decision, names[best], 'switch', options[best:best + 1],
+                            belief_own.time)
 
     def _due(self, decision, now):
         """Return whether the cluster's first intrusion begins within the commit lead."""
         return decision.trigger - now <= self.parameters.commit_lead_s + 1e-9
 
-    def _commit(self, now, decision, maneuver, kind):
+    def _commit(self, now, decision, maneuver, kind, trajectory, t0):
+        """Commit a maneuver; trajectory (1, K, 3) m ENU is its prediction made at t0 s."""
         if maneuver == CONTINUE:
             return None
         self.commitment = Commitment(maneuver, now)
+        self.accepted = self._against_all(decision, trajectory, t0, 'assigned')
         self.commit_version += 1
         self.commit_time = now
         self.tag = maneuver
-        for member, assumed in decision.solution.items():
-            if member != self.id:
-                self.pending.append((member, assumed, now))
+        if kind == 'activation':
+            # The cluster commits together: each member's part is checked. A switch is one
+            # aircraft's own move; what it assumes of the uncommitted is no joint decision.
+            for member, assumed in decision.solution.items():
+                if member != self.id:
+                    self.pending.append((member, assumed, now))
         self.events.append({'t': round(now, 3), 'id': self.id, 'kind': kind,
                             'maneuver': maneuver, 'ranges': {}})
         self._log({'t': round(now, 3), 'id': self.id, 'module': 'joint', 'action': kind,
@@ -801,6 +841,7 @@ class JointAgent:
                             'maneuver': self.active,
                             'ranges': {k: round(v, 3) for k, v in margins.items()}})
         self.commitment = Commitment()
+        self.accepted = {}
         self.commit_time = None
         self.tag = CONTINUE
         return hold_command_of(own.plan)
@@ -867,18 +908,11 @@ class JointStrategy(Strategy):
                     if command is not None:
                         commands.append((agent.id, command))
         if 'prediction' in due:
-            requests: list = []
-            counts: list = []
-            for agent, own in zip(agents, own_states):
-                mine = agent.prediction_requests(own) if agent.pool else []
-                requests += mine
-                counts.append(len(mine))
-            positions = predict(requests, self.algorithm.prediction_horizon_s,
-                                self.algorithm.prediction_points)
-            start = 0
-            for agent, own, count in zip(agents, own_states, counts):
-                if count:
-                    outgoing.append((agent, agent.set_predictions(
-                        now, positions[start:start + count], own)))
-                start += count
+            planned = [(agent, own) for agent, own in zip(agents, own_states) if agent.pool]
+            predicted = predict_with_lead(
+                [agent.prediction_plan(own) for agent, own in planned],
+                self.algorithm.prediction_horizon_s, self.algorithm.prediction_points,
+                activation_lead_points(self.algorithm))
+            for (agent, own), positions in zip(planned, predicted):
+                outgoing.append((agent, agent.set_predictions(now, positions, own)))
         return commands, outgoing
