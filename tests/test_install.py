@@ -134,3 +134,36 @@ def test_the_launch_file_starts_the_run_graph_with_parameters_the_nodes_declare(
             made.destroy_node()
         finally:
             rclpy.shutdown(context=context_ros)
+
+
+WARMED_FLIGHT = r"""
+import json
+import numba
+from fwca_core import dynamics, evaluation, warmup, wind
+from fwca_core.engine import Engine
+from fwca_core.paths import config_dir, scenarios_dir
+from fwca_core.scenario import load_scenario
+from fwca_core.strategies import joint
+warmup.main()
+kernels = {f'{m.__name__}.{n}': f for m in (dynamics, evaluation, joint, wind)
+           for n, f in vars(m).items() if isinstance(f, numba.core.registry.CPUDispatcher)}
+warmed = {name: set(map(str, f.signatures)) for name, f in kernels.items()}
+for name in ('eight_aircraft', 'rough_air'):
+    Engine(load_scenario(scenarios_dir() / f'{name}.yaml', config_dir()), config_dir(),
+           strategy='joint').run()
+print(json.dumps({name: sorted(set(map(str, f.signatures)) - warmed[name])
+                  for name, f in kernels.items()}))
+"""
+
+
+def test_the_warm_up_loads_every_kernel_signature_a_flight_compiles():
+    """After warmup.main, a joint flight (with turbulence) compiles no new numba signature.
+
+    tools/fwca runs warmup.main after a build, so that the graph's processes load every kernel
+    from numba's cache; a signature it missed was compiled by every agent at once, at its
+    first decision.
+    """
+    done = subprocess.run([sys.executable, '-c', WARMED_FLIGHT], capture_output=True,
+                          text=True, env=os.environ.copy(), timeout=600, check=True)
+    missed = json.loads(done.stdout.strip().splitlines()[-1])
+    assert missed and not any(missed.values()), missed

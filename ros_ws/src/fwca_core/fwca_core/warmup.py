@@ -2,15 +2,20 @@
 
 numba loads a function's cached machine code at its first call: tens of milliseconds each. In
 realtime mode an agent's first conflict would pay that inside a 0.1 s deadline; calling each
-function once at start-up moves the cost to where nobody waits.
+function once at start-up moves the cost to where nobody waits. `tools/fwca` runs `main` once
+after a build, so that the graph's processes find every function in numba's cache: without the
+joint strategy's kernels there, the eight agents of a fresh checkout compiled them all at once
+at their first decision, and on a loaded machine the lockstep world gave up waiting (60 s).
 """
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import dynamics as dyn
-from .evaluation import common_grid, evaluate, MemberOptions, pad_matrix
+from .evaluation import _sample, common_grid, evaluate, MemberOptions, pad_matrix
 from .flight import AutopilotCommand, command_row, trim
+from .strategies.joint import _first_intrusions, _pair_pads
+from .wind import _run_filters
 
 
 def warm_up(params: NDArray[np.float64]) -> None:
@@ -27,6 +32,18 @@ def warm_up(params: NDArray[np.float64]) -> None:
     pad_matrix(track, 0.0, track, 0.0, common_grid([0.0], 0.1, 3), 0.425, 1.19, 0.1)
     evaluate([MemberOptions('A', ['x', 'y'], track, 0.0, 10.0),
               MemberOptions('B', ['x'], track[:1], 0.0, 10.0)], 0.425, 1.19, 0.1, 3)
+    # the joint strategy's decision kernels, with the argument types its decisions pass
+    _sample(track, 0, 0.1, 0.0, 0.1, np.empty(3))  # its liar check and extended range
+    options = np.zeros((2, 2, 3, 3))
+    pairs = np.array([[0, 1]], dtype=np.int64)
+    # np.argwhere's pairs are Fortran-ordered (two rows: one row is both orders at once)
+    for layout in (pairs, np.asfortranarray(np.repeat(pairs, 2, axis=0))):
+        _pair_pads(options, np.array([2, 2], dtype=np.int64), np.zeros(2), layout, False,
+                   0.425, 1.19, 0.1, 3)
+    _first_intrusions(options, np.zeros(2), pairs, np.array([60.0]), 0.425, 1.19, 0.1, 3)
+    # the world's turbulence filters
+    _run_filters(np.zeros((1, 3, 2, 2)), np.zeros((1, 3, 2, 2)), np.zeros((1, 3, 2)),
+                 np.zeros((1, 3, 2)), np.zeros((1, 3, 2, 2)), np.empty((1, 3, 2)))
 
 
 def main() -> None:
