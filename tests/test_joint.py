@@ -272,19 +272,36 @@ class _LiarAgent(JointAgent):
         return message
 
 
+class _ChattyLiarAgent(_LiarAgent):
+    """The same liar, announcing a new commitment (a new intent version) in every message.
+
+    Before the liar check took the sender's declared options, a new commitment excused any
+    deviation, so this one was never checked.
+    """
+
+    def set_predictions(self, now, positions, own):
+        message = super().set_predictions(now, positions, own)
+        message.intent = encode_intent(self.sequence, now)
+        return message
+
+
 class _LiarStrategy(JointStrategy):
     name = 'joint_with_a_liar'
+    liar = _LiarAgent
 
     def make_agent(self, aircraft, mailbox=None):
-        cls = _LiarAgent if aircraft.id == 'B' else JointAgent
+        cls = self.liar if aircraft.id == 'B' else JointAgent
         return cls(aircraft, self.algorithm, self.parameters, mailbox)
 
 
-def test_a_liar_is_caught_and_treated_as_non_cooperative(tmp_path, monkeypatch):
+@pytest.mark.parametrize('liar', [_LiarAgent, _ChattyLiarAgent])
+def test_a_liar_is_caught_and_treated_as_non_cooperative(tmp_path, monkeypatch, liar):
     """B declares flying straight on while it turns hard: A catches it, and keeps apart.
 
-    A finds B's track outside the cone B declared 1.5 s before, logs and counts it.
+    A finds B's track outside the cone B declared 1.5 s before (outside every option it
+    declared, when it announced commitments since), logs and counts it.
     """
+    monkeypatch.setattr(_LiarStrategy, 'liar', liar)
     monkeypatch.setitem(REGISTRY, _LiarStrategy.name, _LiarStrategy)
     scenario = _write(tmp_path, 'liar', 60.0, [('A', (0.0, 0.0, 3000.0, 0.0, 70)),
                                                ('B', (700.0, 500.0, 3000.0, 270.0, 70))],

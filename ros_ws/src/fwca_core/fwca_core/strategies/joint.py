@@ -116,6 +116,12 @@ class JointParameters:
     liar_check_age_s: float = field(default=1.5, metadata=parameter(
         'a track is checked against the trajectory its sender declared this long ago, s',
         low=0.1, high=2.9))
+    liar_change_age_s: float = field(default=0.5, metadata=parameter(
+        'a newly announced commitment governs the liar check once this old, s', low=0.0,
+        high=2.9))
+    liar_excused_changes: int = field(default=2, metadata=parameter(
+        'commitments announced within the check age that still count as honest changes',
+        low=0))
     liar_tolerance_m: float = field(default=15.0, metadata=parameter(
         'a track further than this outside its declared cone counts against the sender, m',
         low=0.0))
@@ -402,7 +408,6 @@ class JointAgent:
             gaps = np.linalg.norm(picture.positions[self.in_range] - own, axis=1)
             keep = np.lexsort((self.in_range, gaps))[:self.parameters.max_nodes - 1]
             self.in_range = sorted(self.in_range[k] for k in keep.tolist())
-        age = self.parameters.liar_check_age_s
         for k in self.in_range:
             other = picture.ids[k]
             if not picture.cooperative[k]:
@@ -411,26 +416,52 @@ class JointAgent:
             latest = self.belief.messages.get(other)
             if latest is not None and (not said or said[-1].sequence != latest.sequence):
                 said.append(latest)
-            # The declaration of about `age` ago, unless a later one announced a new
-            # commitment (then the flight was meant to leave it).
-            reference = None
-            for index in range(len(said) - 1, -1, -1):
-                if said[index].stamp <= now - age + 1e-9:
-                    reference = index
-                    break
-            if reference is None or said[reference].current is None:
+            checked = self._declaration(said, now)
+            if checked is None:
                 continue
-            message = said[reference]
-            if any(later.active != message.active or later.intent != message.intent
-                   for later in list(said)[reference + 1:]):
-                continue
-            declared = np.empty(3)
-            _sample(message.current[None], 0, now, message.stamp,
-                    self.algorithm.prediction_step_s, declared)
-            outside = float(np.linalg.norm(picture.positions[k] - declared)) - \
-                uncertainty_radius(now - message.stamp, self.algorithm.ud_a,
-                                   self.algorithm.ud_b)
+            message, declared = checked
+            at = np.empty(3)
+            gap = math.inf
+            for trajectory in declared:
+                _sample(trajectory[None], 0, now, message.stamp,
+                        self.algorithm.prediction_step_s, at)
+                gap = min(gap, float(np.linalg.norm(picture.positions[k] - at)))
+            outside = gap - uncertainty_radius(now - message.stamp, self.algorithm.ud_a,
+                                               self.algorithm.ud_b)
             self._judge(now, other, outside > self.liar_tolerance_m, outside)
+
+    def _declaration(self, said, now):
+        """Return (message, its trajectories) to check a sender's track against now, or None.
+
+        said: the sender's last messages, oldest first. The flight follows the present
+        trajectory of the last commitment it announced. A commitment younger than
+        `liar_change_age_s` has had too little time to move the flight beyond the tolerance,
+        so the newest declaration at least that old governs: the one of about
+        `liar_check_age_s` ago, or a later one that announced a new commitment. A sender that
+        announced more than `liar_excused_changes` commitments since the old declaration is
+        held to that declaration's options (the nearest counts: with the lead, each is what a
+        commitment flies): announcing a new commitment at every message no longer hides a
+        flight that none of them declared.
+        """
+        p = self.parameters
+        old = None
+        for index in range(len(said) - 1, -1, -1):
+            if said[index].stamp <= now - p.liar_check_age_s + 1e-9:
+                old = index
+                break
+        if old is None or said[old].current is None:
+            return None
+        messages = list(said)[old:]
+        changes = [later for before, later in zip(messages, messages[1:])
+                   if later.active != before.active or later.intent != before.intent]
+        reference = messages[0]
+        if len(changes) > p.liar_excused_changes:
+            return reference, [reference.current, *reference.positions] + \
+                ([] if reference.recovery is None else [reference.recovery])
+        for change in changes:
+            if change.stamp <= now - p.liar_change_age_s + 1e-9 and change.current is not None:
+                reference = change
+        return reference, [reference.current]
 
     def _judge(self, now, other, outside, distance):
         p = self.parameters
