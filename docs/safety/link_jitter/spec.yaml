@@ -1,9 +1,9 @@
-name: turbulence
-seed: 2028
-encounters: 400
+name: link_jitter
+seed: 2027
+encounters: 500
 aircraft:
 - 2
-- 8
+- 16
 families:
   convergence: 0.5
   ring: 0.1
@@ -14,15 +14,11 @@ families:
   near_miss: 0.1
 conditions:
   latency:
-  - 0.05
+  - 0.25
   jitter:
-  - 0.01
-  loss:
   - 0.05
-  turbulence:
-  - none
-  - light
-  - moderate
-  - severe
+  loss:
+  - 0.1
   strategy:
   - joint
+  - paper

@@ -1,9 +1,9 @@
-name: noisy_sky
-seed: 2029
-encounters: 200
+name: link_grid_mvp
+seed: 2027
+encounters: 500
 aircraft:
 - 2
-- 8
+- 16
 families:
   convergence: 0.5
   ring: 0.1
@@ -14,17 +14,10 @@ families:
   near_miss: 0.1
 conditions:
   latency:
-  - 0.05
+  - 0.0
   jitter:
-  - 0.01
+  - 0.0
   loss:
-  - 0.05
-  surveillance_noise:
   - 0.0
-  - 15.0
-  wind:
-  - 0.0
-  - 15.0
   strategy:
-  - joint
   - mvp
