@@ -21,7 +21,7 @@ from fwca_core.campaign import (
     load_spec,
 )
 from fwca_core.campaign_report import build_report, clopper_pearson, katz_interval, risk_ratio
-from fwca_core.campaign_runner import RESULTS, run_campaign, SCHEMA, TIMING_COLUMNS
+from fwca_core.campaign_runner import folder_lock, RESULTS, run_campaign, SCHEMA, TIMING_COLUMNS
 from fwca_core.encounters import choose, encounter_document, EncounterModel, FAMILIES, STALL_MARGIN
 from fwca_core.engine import Engine
 from fwca_core.paths import config_dir, project_root
@@ -147,6 +147,19 @@ scenarios: [nowhere/*.yaml]
     for field in expected:
         assert any(line.startswith(f'{spec}: {field}:') for line in lines), (field, lines)
     assert len(lines) == len(expected)
+
+
+def test_a_second_runner_on_the_same_folder_stops_with_exit_2(tmp_path, capsys):
+    """While one runner holds the folder's lock, another on it exits 2 and writes nothing."""
+    spec = _write_spec(tmp_path, SMALL_SPEC)
+    out = tmp_path / 'out'
+    with folder_lock(out):
+        code = cli.main(['campaign', 'run', str(spec), '--out', str(out), '--workers', '1'])
+        assert code == cli.EXIT_BAD_INPUT
+        assert 'another campaign run is flying into this folder' in capsys.readouterr().err
+        assert not (out / 'spec.yaml').exists()
+    with folder_lock(out):  # released: it can be taken again
+        pass
 
 
 def test_scenario_files_fly_under_the_grid(tmp_path):

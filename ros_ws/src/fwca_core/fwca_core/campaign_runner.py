@@ -18,6 +18,7 @@ loaded: a worker process is started once, never per encounter.
 """
 
 import contextlib
+import fcntl
 import json
 import logging
 import math
@@ -268,6 +269,29 @@ def run_campaign(spec: CampaignSpec, out: str | Path, config_dir: str | Path,
     the spec. Ctrl-C or SIGTERM stops it: every arrived row is written, then KeyboardInterrupt
     is raised.
     """
+    with folder_lock(out):
+        return _run_locked(spec, out, config_dir, workers, scheduler, resume, progress_stream)
+
+
+@contextlib.contextmanager
+def folder_lock(out: str | Path):
+    """Hold DIR/.lock while flying: a second runner on the same folder stops (CampaignError).
+
+    Two runners resuming one folder would fly the same units and write interleaved parts.
+    The lock is the operating system's (fcntl), so it goes with the process that held it.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / '.lock', 'w') as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise CampaignError([f'{out}: another campaign run is flying into this folder '
+                                 f'(it holds {out / ".lock"}); wait for it, or stop it']) from None
+        yield
+
+
+def _run_locked(spec, out, config_dir, workers, scheduler, resume, progress_stream):
     done = prepare_folder(spec, out, config_dir, resume)
     units = [u for u in range(spec.unit_count) if u not in done]
     progress = _Progress(spec.unit_count, len(done), progress_stream)
