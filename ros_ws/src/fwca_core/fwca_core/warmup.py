@@ -41,9 +41,6 @@ def warm_up(params: NDArray[np.float64]) -> None:
         _pair_pads(options, np.array([2, 2], dtype=np.int64), np.zeros(2), layout, False,
                    0.425, 1.19, 0.1, 3)
     _first_intrusions(options, np.zeros(2), pairs, np.array([60.0]), 0.425, 1.19, 0.1, 3)
-    # the world's turbulence filters
-    _run_filters(np.zeros((1, 3, 2, 2)), np.zeros((1, 3, 2, 2)), np.zeros((1, 3, 2)),
-                 np.zeros((1, 3, 2)), np.zeros((1, 3, 2, 2)), np.empty((1, 3, 2)))
 
 
 def main() -> None:
@@ -51,6 +48,10 @@ def main() -> None:
     from .airframe import airframe_path, load_airframe
     from .paths import config_dir
     warm_up(load_airframe(airframe_path(config_dir(), 'paper_uav')).vector)
+    # The world's turbulence filters: into the cache only; no agent calls them, so warm_up (run
+    # at every agent's start) leaves them out.
+    _run_filters(np.zeros((1, 3, 2, 2)), np.zeros((1, 3, 2, 2)), np.zeros((1, 3, 2)),
+                 np.zeros((1, 3, 2)), np.zeros((1, 3, 2, 2)), np.empty((1, 3, 2)))
 
 
 if __name__ == '__main__':
