@@ -325,8 +325,8 @@ class _ForcedAgent(JointAgent):
         if abs(now - 6.5) < 1e-6:
             decision = self.decide(now, ids)
             forced, own = self.FORCED[self.id], self.belief.own
-            command = self._commit(now, decision, forced, 'activation', own.of(forced),
-                                   own.time)
+            command = self._commit(now, decision, forced, 'activation', self._against_all(
+                decision, own.of(forced), own.time, 'assigned'))
             self.commanded_now = True
             return command
         return super().act(now, ids, own)

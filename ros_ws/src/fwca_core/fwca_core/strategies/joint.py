@@ -802,8 +802,9 @@ class JointAgent:
             if decision.own == 0 or not self._due(decision, now):
                 return None
             own_node = decision.nodes[self.id]
+            chosen = own_node.options[decision.own:decision.own + 1]
             return self._commit(now, decision, own_node.names[decision.own], 'activation',
-                                own_node.options[decision.own:decision.own + 1], own_node.t0)
+                                self._against_all(decision, chosen, own_node.t0, 'assigned'))
         belief_own = self.belief.own
         assert belief_own.current is not None
         if belief_own.recovery is not None:
@@ -829,24 +830,24 @@ class JointAgent:
             return None
         names = [CONTINUE, *belief_own.maneuvers]
         options = np.concatenate([belief_own.current, belief_own.positions])
-        scores = [min(self._against_all(decision, options[k:k + 1], belief_own.time,
-                                        'assigned').values()) for k in range(len(options))]
+        each = [self._against_all(decision, options[k:k + 1], belief_own.time, 'assigned')
+                for k in range(len(options))]
+        scores = [min(m.values()) for m in each]
         best = int(np.argmax(scores))
         if best == 0 or scores[best] < scores[0] + self.algorithm.switch_gain_m:
             return None
-        return self._commit(now, decision, names[best], 'switch', options[best:best + 1],
-                            belief_own.time)
+        return self._commit(now, decision, names[best], 'switch', each[best])
 
     def _due(self, decision, now):
         """Return whether the cluster's first intrusion begins within the commit lead."""
         return decision.trigger - now <= self.parameters.commit_lead_s + 1e-9
 
-    def _commit(self, now, decision, maneuver, kind, trajectory, t0):
-        """Commit a maneuver; trajectory (1, K, 3) m ENU is its prediction made at t0 s."""
+    def _commit(self, now, decision, maneuver, kind, accepted):
+        """Commit a maneuver; accepted: {other: PAD - threshold, m} of it (_against_all)."""
         if maneuver == CONTINUE:
             return None
         self.commitment = Commitment(maneuver, now)
-        self.accepted = self._against_all(decision, trajectory, t0, 'assigned')
+        self.accepted = accepted
         self.commit_version += 1
         self.commit_time = now
         self.tag = maneuver
