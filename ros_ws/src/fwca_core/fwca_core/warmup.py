@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 from . import dynamics as dyn
 from .evaluation import _sample, common_grid, evaluate, MemberOptions, pad_matrix
 from .flight import AutopilotCommand, command_row, trim
-from .strategies.joint import _first_intrusions, _pair_pads
+from .strategies.joint import _descend, _first_intrusions, _intrusion, _pair_pads
 from .wind import _run_filters
 
 
@@ -41,6 +41,13 @@ def warm_up(params: NDArray[np.float64]) -> None:
         _pair_pads(options, np.array([2, 2], dtype=np.int64), np.zeros(2), layout, False,
                    0.425, 1.19, 0.1, 3)
     _first_intrusions(options, np.zeros(2), pairs, np.array([60.0]), 0.425, 1.19, 0.1, 3)
+    pads, pair_of = np.zeros((1, 2, 2)), np.array([[-1, 0], [-1, -1]], dtype=np.int64)
+    thresholds, near = np.full((2, 2), 60.0), ~np.eye(2, dtype=np.bool_)
+    kinds, counts = np.zeros(2, dtype=np.int64), np.array([2, 2], dtype=np.int64)
+    picks, clustered = np.zeros(2, dtype=np.int64), np.ones(2, dtype=np.bool_)
+    _descend(pads, pair_of, thresholds, near, kinds, clustered, counts, np.array([1, 0]),
+             picks, 0.5, 6)
+    _intrusion(0, pads, pair_of, thresholds, near, kinds, clustered, counts, picks)
 
 
 def main() -> None:

@@ -77,6 +77,7 @@ SAID_KEPT = 30  # messages of each sender kept for the liar check (3 s at 10 Hz)
 # process imports this file, and scipy.stats costs half a second of start-up).
 NOISE_BOUND = math.sqrt(2.0 * float(gammaincinv(1.5, 0.999)))
 MEMBER, FIXED, OBSTACLE = 'member', 'fixed', 'obstacle'
+_MEMBER_KIND = 0  # a MEMBER node in the compiled descent's kinds (1: any other)
 
 
 @dataclass(frozen=True)
@@ -174,6 +175,61 @@ def _pair_pads(options, counts, t0s, pairs, first_only, ud_a, ud_b, step, points
         out[p, :ci, :cj] = _pad_kernel(options[i, :ci], t0s[i], options[j, :cj], t0s[j],
                                        times, ud_a, ud_b, step)
     return out
+
+
+@numba.njit(cache=True)
+def _intrusion(i, pads, pair_of, thresholds, near, kinds, in_cluster, counts, assignment):
+    """Return (M_i,) m: node i's options' summed intrusion against every node near it.
+
+    Against a cluster member at its assignment, another member at its present trajectory,
+    a fixed aircraft or an obstacle at the worst of its options. pads (P, M, M): the PAD of
+    the node pairs i < j that pair_of (n, n) indexes; the table of j < i is read transposed,
+    each less thresholds[i, j] of i < j (the order a table was made in).
+    """
+    total = np.zeros(counts[i])
+    for j in range(near.shape[0]):
+        if j == i or not near[i, j]:
+            continue
+        low, high = min(i, j), max(i, j)
+        table = pads[pair_of[low, high]]
+        threshold = thresholds[low, high]
+        for m in range(counts[i]):
+            if kinds[j] == _MEMBER_KIND:
+                b = assignment[j] if in_cluster[j] else 0
+                value = (table[m, b] if i < j else table[b, m]) - threshold
+            else:
+                value = math.inf
+                for b in range(counts[j]):
+                    value = min(value, (table[m, b] if i < j else table[b, m]) - threshold)
+            total[m] += max(0.0, -value)
+    return total
+
+
+@numba.njit(cache=True)
+def _descend(pads, pair_of, thresholds, near, kinds, in_cluster, counts, order, assignment,
+             maneuver_cost, sweeps):
+    """Run the coordinate descent in place on assignment (n,); see JointAgent.decide.
+
+    order: the variables, lowest priority first. Each takes the option of least intrusion
+    plus cost (maneuver_cost m for every option but going on as now), the first of equals,
+    when that beats its present one by more than 1e-9 m; at most `sweeps` sweeps.
+    """
+    for _ in range(sweeps):
+        changed = False
+        for i in order:
+            score = _intrusion(i, pads, pair_of, thresholds, near, kinds, in_cluster, counts,
+                               assignment)
+            for m in range(1, counts[i]):
+                score[m] += maneuver_cost
+            best = 0
+            for m in range(1, counts[i]):
+                if score[m] < score[best]:
+                    best = m
+            if score[best] < score[assignment[i]] - 1e-9:
+                assignment[i] = best
+                changed = True
+        if not changed:
+            break
 
 
 @numba.njit(cache=True)
@@ -283,7 +339,8 @@ def extended_range(positions_a: Floats, t0_a: float, positions_b: Floats, t0_b: 
     t = 0.0 if speed_sq < 1e-12 else min(max(-float(offset @ closing) / speed_sq, 0.0), extend)
     radii = uncertainty_radius(times[-1] - t0_a, algorithm.ud_a, algorithm.ud_b) + \
         uncertainty_radius(times[-1] - t0_b, algorithm.ud_a, algorithm.ud_b)
-    return float(np.linalg.norm(offset + closing * t) - radii)
+    closest = offset + closing * t
+    return math.sqrt(closest.dot(closest)) - float(radii)  # np.linalg.norm, cheaper
 
 
 @dataclass
@@ -425,7 +482,8 @@ class JointAgent:
             for trajectory in declared:
                 _sample(trajectory[None], 0, now, message.stamp,
                         self.algorithm.prediction_step_s, at)
-                gap = min(gap, float(np.linalg.norm(picture.positions[k] - at)))
+                offset = picture.positions[k] - at
+                gap = min(gap, math.sqrt(offset.dot(offset)))  # np.linalg.norm's own sum
             outside = gap - uncertainty_radius(now - message.stamp, self.algorithm.ud_a,
                                                self.algorithm.ud_b)
             self._judge(now, other, outside > self.liar_tolerance_m, outside)
@@ -654,46 +712,26 @@ class JointAgent:
         linked = present < p.cluster_margin_m
         cluster = self._cluster(linked, present, nodes)
         variables = [i for i in cluster if nodes[i].kind == MEMBER]
-        assignment = {i: (nodes[i].start if nodes[i].kind == MEMBER else 0) for i in range(n)}
-        tables = self._tables(variables, near, stacked, counts, t0s, thresholds)
-
-        def table(i, j):
-            return tables[(i, j)]
+        pads, pair_of = self._tables(variables, near, stacked, counts, t0s)
         # Variables by priority, lowest first (largest id): the lower priority yields first.
-        order = sorted(variables, key=lambda i: nodes[i].id, reverse=True)
+        order = np.array(sorted(variables, key=lambda i: nodes[i].id, reverse=True),
+                         dtype=np.int64)
         in_cluster = set(cluster)
-
-        def local(i):
-            """(M,) summed intrusion of node i's options against every node near it."""
-            total = np.zeros(len(nodes[i].options))
-            for j in range(n):
-                if j == i or not near[i, j]:
-                    continue
-                t = table(i, j)
-                if nodes[j].kind == MEMBER and j in in_cluster:
-                    column = t[:, assignment[j]]
-                elif nodes[j].kind == MEMBER:
-                    column = t[:, 0]
-                else:
-                    column = t.min(axis=1)
-                total += np.maximum(0.0, -column)
-            return total
-
-        costs = {i: self._costs(nodes[i]) for i in variables}
-        for _ in range(p.sweeps):
-            changed = False
-            for i in order:
-                score = local(i) + costs[i]
-                best = int(np.argmin(score))
-                if score[best] < score[assignment[i]] - 1e-9:
-                    assignment[i] = best
-                    changed = True
-            if not changed:
-                break
+        kinds = np.array([_MEMBER_KIND if node.kind == MEMBER else 1 for node in nodes],
+                         dtype=np.int64)
+        clustered = np.zeros(n, dtype=np.bool_)
+        clustered[cluster] = True
+        # Each variable starts from its tag (shared data); picks (n,): every node's option.
+        picks = np.array([node.start if node.kind == MEMBER else 0 for node in nodes],
+                         dtype=np.int64)
+        _descend(pads, pair_of, thresholds, near, kinds, clustered, counts, order, picks,
+                 p.maneuver_cost_m, p.sweeps)
+        assignment = {i: int(picks[i]) for i in range(n)}
         solution = {nodes[i].id: nodes[i].names[assignment[i]] for i in variables}
         own_node = nodes[0]
         if own_node.kind == MEMBER:
-            own_intrusion = local(0)
+            own_intrusion = _intrusion(0, pads, pair_of, thresholds, near, kinds, clustered,
+                                       counts, picks)
         else:
             own_intrusion = np.zeros(1)
         # The cluster commits together: when the first intrusion of its present trajectories
@@ -713,27 +751,24 @@ class JointAgent:
             self.tag = own_node.names[assignment[0]]
         return decision
 
-    def _tables(self, variables, near, stacked, counts, t0s, thresholds):
-        """Return {(i, j): (Mi, Mj) PAD - threshold, m} of every variable and node near it."""
+    def _tables(self, variables, near, stacked, counts, t0s):
+        """Return (pads, pair_of): the PAD tables of every variable and node near it.
+
+        pads (P, M, M) m, inf-padded, of the node pairs i < j; pair_of (n, n): a pair's row
+        of pads (-1: none).
+        """
         wanted = sorted({(min(i, j), max(i, j)) for i in variables
                          for j in np.flatnonzero(near[i]).tolist()})
-        tables: dict[tuple[int, int], Floats] = {}
+        n, widest = len(counts), stacked.shape[1]
+        pair_of = np.full((n, n), -1, dtype=np.int64)
         if not wanted:
-            return tables
+            return np.zeros((0, widest, widest)), pair_of
         pairs = np.array(wanted, dtype=np.int64)
+        pair_of[pairs[:, 0], pairs[:, 1]] = np.arange(len(pairs))
         algorithm = self.algorithm
         pads = _pair_pads(stacked, counts, t0s, pairs, False, algorithm.ud_a, algorithm.ud_b,
                           algorithm.prediction_step_s, algorithm.prediction_points)
-        for k, (i, j) in enumerate(wanted):
-            tables[(i, j)] = pads[k, :counts[i], :counts[j]] - thresholds[i, j]
-            tables[(j, i)] = tables[(i, j)].T
-        return tables
-
-    def _costs(self, node):
-        """Return (M,) m: the cost of each option (0 for going on as now)."""
-        cost = np.full(len(node.options), self.parameters.maneuver_cost_m)
-        cost[0] = 0.0
-        return cost
+        return pads, pair_of
 
     def _cluster(self, linked, present, nodes):
         """Return the node indices of the own cluster, own first, bounded to max_cluster."""
