@@ -6,14 +6,17 @@ import os
 from matplotlib.image import imread
 import numpy as np
 import pytest
+import yaml
 
 from fwca_core import figures
+from fwca_core.airframe import airframe_path, load_airframe
 from fwca_core.engine import Engine
 from fwca_core.paths import config_dir, project_root, scenarios_dir
-from fwca_core.recording import summarise
+from fwca_core.recording import read_metadata, summarise
 from fwca_core.runfiles import write_recording
 from fwca_core.scenario import load_scenario, scenario_from_dict
 from fwca_core.swarm import dense_swarm
+from fwca_sim import cli
 
 FORMATS = ('png', 'svg')
 EXPECTED_SHAPE = (round(figures.FIGURE_SIZE[1] * figures.DPI),
@@ -189,3 +192,25 @@ def _small_chunks(init):
     def patched(self, output, **options):
         init(self, output, **{**options, 'chunk_size': 16 * 1024})
     return patched
+
+
+def test_a_recording_draws_its_own_masd_without_its_scenario_file(tmp_path, capsys):
+    """The figures' MASD is the run's even once its scenario file is gone.
+
+    `sim` keeps every wing span and the DSD in the recording (the figures used to read them
+    from the scenario file, and fell back on the defaults without it).
+    """
+    document = yaml.safe_load((scenarios_dir() / 'mixed.yaml').read_text())
+    document.update(duration=1.0, dsd=7.5)
+    source = tmp_path / 'mixed_short.yaml'
+    source.write_text(yaml.safe_dump(document))
+    cli.main(['sim', str(source), '--out', str(tmp_path / 'out')])
+    capsys.readouterr()
+    source.unlink()
+    recording = tmp_path / 'out' / 'run.mcap'
+    spans = {name: load_airframe(airframe_path(config_dir(), name)).wing_span
+             for name in ('paper_uav', 'aerosonde')}
+    assert read_metadata(recording)['wing_spans'] == {
+        spec['id']: spans[spec['type']] for spec in document['aircraft']}
+    run = figures.load_run(recording)
+    assert run.masd == pytest.approx(7.5 + 2 * spans['paper_uav'])

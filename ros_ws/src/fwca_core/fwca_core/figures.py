@@ -76,9 +76,16 @@ class RunData:
 
 
 def _spans_and_dsd(metadata, ids, config_dir):
-    """Return ({id: wing span m}, dsd m) from the run's scenario file, or the defaults."""
+    """Return ({id: wing span m}, dsd m): the recording's own, else from its scenario file.
+
+    Recordings made before the metadata held `wing_spans` and `dsd` need the file (and fall
+    back on the defaults when it is gone or has changed).
+    """
     from .airframe import airframe_path, ConfigError, load_airframe
     from .algorithm_config import load_algorithm_config
+    spans, dsd = metadata.get('wing_spans'), metadata.get('dsd')
+    if isinstance(spans, dict) and set(ids) <= set(spans) and dsd is not None:
+        return {i: float(spans[i]) for i in ids}, float(dsd)
     config_dir = Path(config_dir) if config_dir is not None else paths.config_dir()
     types = {i: DEFAULT_AIRFRAME for i in ids}
     algorithm = load_algorithm_config(config_dir / 'algorithm.yaml')
@@ -179,6 +186,20 @@ def _event_points(run):
             yield event, k, _position_at(run, k, event['t'])
 
 
+def _markers_by_kind(points, colours):
+    """Return {event kind: ((n, 3) positions m, n colours)} of (event, index, position)s.
+
+    One marker collection per kind: a swarm's thousand events drawn one artist each cost
+    seconds per figure.
+    """
+    grouped: dict = {}
+    for event, k, point in points:
+        positions, colour = grouped.setdefault(event['kind'], ([], []))
+        positions.append(point)
+        colour.append(colours[k])
+    return {kind: (np.array(positions), colour) for kind, (positions, colour) in grouped.items()}
+
+
 def _marker_legend_handles(run):
     """Return legend proxies for the start point and the event kinds present."""
     from matplotlib.lines import Line2D
@@ -217,9 +238,9 @@ def plot_paths_3d(run, max_samples=MAX_SAMPLES):
                 label=aircraft_id)
         ax.scatter(*track[0], color=colours[k], marker='o', s=40, edgecolors='black',
                    linewidths=0.8, depthshade=False)
-    for event, k, point in _event_points(run):
-        ax.scatter(*point, color=colours[k], marker=MARKERS[event['kind']], s=55,
-                   edgecolors='black', linewidths=0.8, depthshade=False, zorder=5)
+    for kind, (points, colour) in _markers_by_kind(_event_points(run), colours).items():
+        ax.scatter(*points.T, c=colour, marker=MARKERS[kind], s=55, edgecolors='black',
+                   linewidths=0.8, depthshade=False, zorder=5)
     _set_3d_spans(ax, positions)
     ax.set_xlabel('x east (m)', labelpad=8)
     ax.set_ylabel('y north (m)', labelpad=8)
@@ -348,10 +369,10 @@ def _draw_top_tracks(ax, run, positions, points, colours, marker_scale=1.0):
         ax.plot(track[:, 0], track[:, 1], color=colours[k], linewidth=1.4, label=aircraft_id)
         ax.plot(*track[0, :2], color=colours[k], marker='o', markersize=7 * marker_scale,
                 markeredgecolor='black', markeredgewidth=0.8, linestyle='none')
-    for event, k, point in points:
-        size = (8 if event['kind'] in MANEUVER_KINDS else 6) * marker_scale
-        ax.plot(*point[:2], color=colours[k], marker=MARKERS[event['kind']], markersize=size,
-                markeredgecolor='black', markeredgewidth=0.7, linestyle='none', zorder=5)
+    for kind, (xyz, colour) in _markers_by_kind(points, colours).items():
+        size = (8 if kind in MANEUVER_KINDS else 6) * marker_scale  # points, as plot's
+        ax.scatter(*xyz[:, :2].T, c=colour, marker=MARKERS[kind], s=size ** 2,
+                   edgecolors='black', linewidths=0.7, zorder=5)
     ax.grid(True, linewidth=0.4, alpha=0.5)
     ax.set_xlabel('x east (m)')
     ax.set_ylabel('y north (m)')
