@@ -267,6 +267,13 @@ def airframe_path(config_dir: str | Path, airframe_type: str) -> Path:
     return Path(config_dir) / 'airframes' / f'{airframe_type}.yaml'
 
 
+def wing_spans(types: dict[str, str], config_dir: str | Path) -> dict[str, float]:
+    """Return {aircraft id: wing span m} of {aircraft id: airframe type}, each type read once."""
+    spans = {name: load_airframe(airframe_path(config_dir, name)).wing_span
+             for name in set(types.values())}
+    return {aircraft_id: spans[name] for aircraft_id, name in types.items()}
+
+
 def available_airframes(config_dir: str | Path) -> list[str]:
     """Return the sorted airframe type names found under a config directory."""
     return sorted(p.stem for p in (Path(config_dir) / 'airframes').glob('*.yaml'))

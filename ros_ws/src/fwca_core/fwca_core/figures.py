@@ -81,7 +81,7 @@ def _spans_and_dsd(metadata, ids, config_dir):
     Recordings made before the metadata held `wing_spans` and `dsd` need the file (and fall
     back on the defaults when it is gone or has changed).
     """
-    from .airframe import airframe_path, ConfigError, load_airframe
+    from .airframe import ConfigError, wing_spans
     from .algorithm_config import load_algorithm_config
     spans, dsd = metadata.get('wing_spans'), metadata.get('dsd')
     if isinstance(spans, dict) and set(ids) <= set(spans) and dsd is not None:
@@ -99,10 +99,7 @@ def _spans_and_dsd(metadata, ids, config_dir):
             dsd = dsd_of(scenario, algorithm)
         except ConfigError:
             pass  # the file changed since the run: fall back on the defaults
-    spans = {}
-    for name in set(types.values()):
-        spans[name] = load_airframe(airframe_path(config_dir, name)).wing_span
-    return {i: spans[types[i]] for i in ids}, float(dsd)
+    return wing_spans({i: types[i] for i in ids}, config_dir), float(dsd)
 
 
 def load_run(mcap_path, config_dir=None, tracks=None, summary=None):

@@ -64,17 +64,16 @@ def load_or_exit(path):
 
 def run_metadata(scenario, options):
     """Return the metadata a recording carries so that `report` needs nothing else."""
-    from fwca_core.airframe import airframe_path, load_airframe
+    from fwca_core.airframe import wing_spans
     from fwca_core.algorithm_config import load_algorithm_config
     from fwca_core.scenario import dsd_of
-    spans = {name: load_airframe(airframe_path(config_dir(), name)).wing_span
-             for name in {spec.type for spec in scenario.aircraft}}
     return {
         'scenario': scenario.name,
         'scenario_file': str(scenario.source),
         'aircraft': list(scenario.aircraft_ids),
         # what the figures' MASD needs, so that they need neither the scenario file nor config/
-        'wing_spans': {spec.id: spans[spec.type] for spec in scenario.aircraft},
+        'wing_spans': wing_spans({spec.id: spec.type for spec in scenario.aircraft},
+                                 config_dir()),
         'dsd': dsd_of(scenario, load_algorithm_config(config_dir() / 'algorithm.yaml')),
         'duration': scenario.duration,
         'safe_distance': scenario.safe_distance,
