@@ -357,6 +357,36 @@ def test_two_committed_aircraft_do_not_recover_into_each_other(tmp_path, monkeyp
     assert closest(result) >= scenario.safe_distance
 
 
+def test_a_recovery_check_that_gives_up_early_says_what_the_whole_check_says(
+        tmp_path, monkeypatch):
+    """The recovery check stops at the first margin below the recovery margin.
+
+    Checked at every call of a forced head-on that recovers: None exactly when the full
+    margins hold one below it, and otherwise the full margins themselves.
+    """
+    monkeypatch.setitem(REGISTRY, _ForcedStrategy.name, _ForcedStrategy)
+    whole = JointAgent._against_all
+    seen = {'gave up': 0, 'passed': 0}
+
+    def checked(self, decision, own_options, t0, members='both', extend=0.0,
+                give_up_below=-math.inf):
+        early = whole(self, decision, own_options, t0, members, extend, give_up_below)
+        full = whole(self, decision, own_options, t0, members, extend)
+        if give_up_below > -math.inf:
+            below = any(m < give_up_below for m in full.values())
+            assert (early is None) == below
+            seen['gave up' if below else 'passed'] += 1
+        assert early is None or early == full
+        return early
+    monkeypatch.setattr(JointAgent, '_against_all', checked)
+    scenario = _write(tmp_path, 'forced', 60.0, [('A', (0.0, 0.0, 3000.0, 0.0, 70)),
+                                                 ('B', (0.0, 1400.0, 3000.0, 180.0, 70))],
+                      duration=14.0, dsd=19.2)
+    _, result = fly(scenario, strategy=_ForcedStrategy.name)
+    assert seen['gave up'] and seen['passed'], seen
+    assert any(e['kind'] == 'recovery' for e in result.events)
+
+
 class _BothDiveAgent(_ForcedAgent):
     FORCED = {'A': 'dive', 'B': 'dive'}
 

@@ -787,12 +787,15 @@ class JointAgent:
         return ranked[:self.parameters.max_cluster]
 
     # ---- activation: commit, switch, recover -----------------------------------------------
-    def _against_all(self, decision, own_options, t0, members='both', extend=0.0):
+    def _against_all(self, decision, own_options, t0, members='both', extend=0.0,
+                     give_up_below=-math.inf):
         """Return {other: worst PAD - threshold, m} of own trajectories (M, K, 3) vs all.
 
         A cluster member is taken at its assigned option, and with members='both' at its
         present trajectory too (it may not have moved yet). extend s > 0: the closest approach
         of both trajectories flown straight on past their common end for that long counts too.
+        Return None as soon as one margin is below give_up_below, m (a check that needs every
+        margin above it need not compute the rest).
         """
         algorithm = self.algorithm
         step, points = algorithm.prediction_step_s, algorithm.prediction_points
@@ -815,10 +818,14 @@ class JointAgent:
             pads = pad_matrix(own_options, t0, options, node.t0, times, algorithm.ud_a,
                               algorithm.ud_b, step)
             margin = float(pads.min()) - self.threshold(node.span)
+            if margin < give_up_below:
+                return None
             if extend:
                 margin = min(margin, min(
                     extended_range(own_options[0], t0, row, node.t0, extend, algorithm)
                     for row in options) - self.threshold(node.span))
+                if margin < give_up_below:
+                    return None
             margins[node.id] = margin
         return margins
 
@@ -844,8 +851,9 @@ class JointAgent:
         assert belief_own.current is not None
         if belief_own.recovery is not None:
             margins = self._against_all(decision, belief_own.recovery, belief_own.time,
-                                        extend=self.parameters.recovery_lookahead_s)
-            if all(m >= self.parameters.recovery_margin_m for m in margins.values()):
+                                        extend=self.parameters.recovery_lookahead_s,
+                                        give_up_below=self.parameters.recovery_margin_m)
+            if margins is not None:  # every margin at least recovery_margin_m
                 return self._recover(now, own, margins)
         margins = self._against_all(decision, belief_own.current, belief_own.time, 'assigned')
         # Hysteresis (DAIDALUS): only a margin worse than the commitment accepted, by more
