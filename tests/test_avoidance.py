@@ -188,6 +188,34 @@ def test_an_older_trajectory_has_wider_cones():
     assert pad[0, 0] == pytest.approx(expected)
 
 
+def test_the_pad_matrix_is_eq_5_over_interpolated_options_exactly():
+    """Many options, predictions 0.137 s apart: every entry is min_t |p_i - p_j| - cones.
+
+    Against the same sums in plain numpy, bit for bit (the compiled kernel's SIMD loop must
+    not change a value).
+    """
+    rng = np.random.default_rng(7)
+    a = rng.normal(0.0, 40.0, (5, POINTS, 3)).cumsum(axis=1)
+    b = rng.normal(0.0, 40.0, (4, POINTS, 3)).cumsum(axis=1)
+    t0_a, t0_b = 0.0, -0.137
+    times = STEP * np.arange(1, POINTS - 1)
+
+    def at(positions, t0):  # (M, T, 3): linear between the points at t0 + (k + 1) STEP
+        index = (times - t0) / STEP - 1.0
+        low = np.clip(np.floor(index).astype(int), 0, POINTS - 1)
+        high = np.minimum(low + 1, POINTS - 1)
+        fraction = np.clip(index - low, 0.0, 1.0)[None, :, None]
+        return positions[:, low] * (1.0 - fraction) + positions[:, high] * fraction
+    gap = at(a, t0_a)[:, None] - at(b, t0_b)[None, :]
+    radii = uncertainty_radius(times - t0_a, 0.425, 1.19) + \
+        uncertainty_radius(times - t0_b, 0.425, 1.19)
+    distance = np.sqrt(gap[..., 0] * gap[..., 0] + gap[..., 1] * gap[..., 1] +
+                       gap[..., 2] * gap[..., 2])
+    expected = (distance - radii).min(axis=2)
+    pad = pad_matrix(a, t0_a, b, t0_b, times, 0.425, 1.19, STEP)
+    np.testing.assert_array_equal(pad, expected)
+
+
 def three_options(start, velocity, offsets):
     """Return (3, 50, 3): straight tracks shifted sideways by each offset (m, east)."""
     return np.concatenate([straight(np.add(start, [dx, 0, 0]), velocity) for dx in offsets])

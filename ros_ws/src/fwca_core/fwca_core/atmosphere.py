@@ -19,7 +19,8 @@ _DENSITY_EXPONENT = GRAVITY / (LAPSE_RATE * GAS_CONSTANT_AIR) - 1.0
 
 # The formulas below are plain Python, so that loading a file costs no numba import; dynamics
 # compiles this same text into its kernels (register_jitable there). numba's on-disk cache is
-# keyed on dynamics.py alone: after editing them, delete fwca_core/__pycache__/*.nbi.
+# keyed on dynamics.py alone: after editing them, tools/fwca deletes fwca_core/__pycache__/*.nbi
+# (run the core another way, and delete them by hand).
 
 
 def temperature_ratio(altitude_m: float) -> float:

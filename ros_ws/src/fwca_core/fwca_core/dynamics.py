@@ -137,8 +137,9 @@ for _formula in (temperature_ratio, log_density_ratio):
     register_jitable(inline='always')(_formula)
 
 
-# (The kernels' cache is keyed on this file: an edit of atmosphere.py's formulas needs the
-# fwca_core/__pycache__/*.nbi files deleted.)
+# (The kernels' cache is keyed on this file: after an edit of atmosphere.py's formulas,
+# tools/fwca deletes the fwca_core/__pycache__/*.nbi files; running the core another way, delete
+# them by hand.)
 
 
 @register_jitable(inline='always')

@@ -108,26 +108,38 @@ def _sample(positions, m, t, t0, step, out):
 
 @numba.njit(cache=True)
 def _pad_kernel(positions_i, t0_i, positions_j, t0_j, times, ud_a, ud_b, step):
-    count_i, count_j = positions_i.shape[0], positions_j.shape[0]
-    out = np.full((count_i, count_j), np.inf)
-    at_i = np.empty((count_i, 3))
-    at_j = np.empty((count_j, 3))
-    for k in range(times.shape[0]):
+    count_i, count_j, count_t = positions_i.shape[0], positions_j.shape[0], times.shape[0]
+    # Every option sampled once on the common instants, axis-major (M, 3, T), and the distances
+    # of a pair of options over all instants in a loop of their own: that loop compiles to SIMD
+    # square roots (twice as fast), and the minimum after it takes the same values.
+    at_i = np.empty((count_i, 3, count_t))
+    at_j = np.empty((count_j, 3, count_t))
+    radii = np.empty(count_t)
+    point = np.empty(3)
+    for k in range(count_t):
         t = times[k]
-        dt_i, dt_j = t - t0_i, t - t0_j
-        radii = uncertainty_radius(dt_i, ud_a, ud_b) + uncertainty_radius(dt_j, ud_a, ud_b)
+        radii[k] = uncertainty_radius(t - t0_i, ud_a, ud_b) + \
+            uncertainty_radius(t - t0_j, ud_a, ud_b)
         for m in range(count_i):
-            _sample(positions_i, m, t, t0_i, step, at_i[m])
+            _sample(positions_i, m, t, t0_i, step, point)
+            at_i[m, 0, k], at_i[m, 1, k], at_i[m, 2, k] = point[0], point[1], point[2]
         for n in range(count_j):
-            _sample(positions_j, n, t, t0_j, step, at_j[n])
-        for m in range(count_i):
-            for n in range(count_j):
-                dx = at_i[m, 0] - at_j[n, 0]
-                dy = at_i[m, 1] - at_j[n, 1]
-                dz = at_i[m, 2] - at_j[n, 2]
-                value = math.sqrt(dx * dx + dy * dy + dz * dz) - radii
-                if value < out[m, n]:
-                    out[m, n] = value
+            _sample(positions_j, n, t, t0_j, step, point)
+            at_j[n, 0, k], at_j[n, 1, k], at_j[n, 2, k] = point[0], point[1], point[2]
+    out = np.empty((count_i, count_j))
+    values = np.empty(count_t)
+    for m in range(count_i):
+        for n in range(count_j):
+            for k in range(count_t):
+                dx = at_i[m, 0, k] - at_j[n, 0, k]
+                dy = at_i[m, 1, k] - at_j[n, 1, k]
+                dz = at_i[m, 2, k] - at_j[n, 2, k]
+                values[k] = math.sqrt(dx * dx + dy * dy + dz * dz) - radii[k]
+            lowest = np.inf
+            for k in range(count_t):
+                if values[k] < lowest:
+                    lowest = values[k]
+            out[m, n] = lowest
     return out
 
 

@@ -34,8 +34,8 @@ def uncertainty_radius(dt: float | Floats, a: float, b: float) -> float | Floats
     """Return the cone radius UD(dt) = a dt^2 + b dt, m (eq. 11); dt in s, a m/s^2, b m/s.
 
     The one home of eq. 11: dt a float or an array; plain Python that evaluation's kernels
-    compile too (numba's on-disk cache is keyed on evaluation.py alone: after editing this,
-    delete fwca_core/__pycache__/*.nbi).
+    compile too (numba's on-disk cache is keyed on evaluation.py alone: after an edit here,
+    tools/fwca deletes fwca_core/__pycache__/*.nbi; without it, delete them by hand).
     """
     return a * dt * dt + b * dt
 

@@ -3,9 +3,11 @@
 numba loads a function's cached machine code at its first call: tens of milliseconds each. In
 realtime mode an agent's first conflict would pay that inside a 0.1 s deadline; calling each
 function once at start-up moves the cost to where nobody waits. `tools/fwca` runs `main` once
-after a build, so that the graph's processes find every function in numba's cache: without the
-joint strategy's kernels there, the eight agents of a fresh checkout compiled them all at once
-at their first decision, and on a loaded machine the lockstep world gave up waiting (60 s).
+after any change to fwca_core's sources (having deleted numba's cached kernels, whose cache
+checks only each kernel's own file, not the kernels compiled into it), so that the graph's
+processes find every function in numba's cache: without the joint strategy's kernels there,
+the eight agents of a fresh checkout compiled them all at once at their first decision, and on
+a loaded machine the lockstep world gave up waiting (60 s).
 """
 
 import numpy as np
