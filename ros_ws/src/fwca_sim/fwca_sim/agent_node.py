@@ -416,7 +416,7 @@ class AgentNode(Node):
             self.final_epochs = status.get('datalink_epochs', {})
             self.finished = True
 
-    def close_books(self, executor, timeout=5.0):
+    def close_books(self, executor, timeout=topics.AGENT_END_WAIT_S):
         """At the end: hear every message sent before the end, then publish the counts.
 
         A message sent at the last tick is heard at no later tick; in-process it is counted when

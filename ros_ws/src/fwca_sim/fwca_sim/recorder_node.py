@@ -31,7 +31,6 @@ RECORDING_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                            reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.VOLATILE)
 IGNORED_TOPICS = {'/rosout', '/parameter_events'}
-END_WAIT_S = 30.0  # s after the world's end: the longest wait for what it says was sent
 # Types whose CDR begins with a builtin_interfaces/Time (a std_msgs/Header's stamp, or Clock's
 # clock): their log time is that stamp. Any other message is logged at the latest /clock.
 STAMPED_TYPES = {
@@ -105,8 +104,8 @@ class RecorderNode(Node):
         self.last_write = time.monotonic()
         # What the world's 'finished' status says was sent: every agent's datalink messages,
         # and then each agent publishes its final datalink counts once. The recorder waits for
-        # them all (at most END_WAIT_S) before the quiet rule may stop it, so a loaded machine,
-        # where the last messages take more than the quiet time, loses none.
+        # them all (at most topics.END_WAIT_S) before the quiet rule may stop it, so a loaded
+        # machine, where the last messages take more than the quiet time, loses none.
         self.datalink_expected = None
         self.datalink_recorded = 0
         self.stats_expected = set()
@@ -237,7 +236,7 @@ class RecorderNode(Node):
     def done(self):
         """Return whether the run is over.
 
-        The world finished, everything it says was sent has been recorded (or END_WAIT_S
+        The world finished, everything it says was sent has been recorded (or topics.END_WAIT_S
         passed), and nothing has arrived for the quiet time.
         """
         if self.quiet_after_finish <= 0.0 or self.finished_at is None:
@@ -246,7 +245,7 @@ class RecorderNode(Node):
         complete = self.datalink_expected is None or (
             self.datalink_recorded >= self.datalink_expected
             and self.stats_recorded >= self.stats_expected)
-        if not complete and now - self.finished_at < END_WAIT_S:
+        if not complete and now - self.finished_at < topics.END_WAIT_S:
             return False
         return now - self.last_write > self.quiet_after_finish
 

@@ -17,6 +17,15 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from fwca_core import recording
 from fwca_core.recording import DATALINK_STATS_SUFFIX, DECISIONS_TOPIC, EVENTS_TOPIC
 
+# At the end, the world says how many datalink messages each agent sent. The recorder waits at
+# most END_WAIT_S, s after that, for all of them and for each agent's final counts; an agent
+# waits at most AGENT_END_WAIT_S for the messages it must hear before it publishes its counts.
+# On a loaded machine the last messages can take seconds: an agent that stops waiting too soon
+# counts a message as lost that arrives later, and one that waits past END_WAIT_S goes
+# unrecorded.
+END_WAIT_S = 30.0
+AGENT_END_WAIT_S = 20.0
+
 # Reliable and unbounded: the recorder and the lockstep protocol lose nothing (a KEEP_LAST
 # queue drops under load). Loss and delay on the datalink are the channel model's job.
 LOSSLESS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
