@@ -403,7 +403,9 @@ class JointAgent:
         self.suspicion: dict[str, int] = {}  # id -> consecutive checks outside its cone
         self.trust: dict[str, int] = {}  # liar id -> consecutive checks inside its cone
         self.liars: set[str] = set()
-        self.said: dict[str, deque] = {}  # id -> its last SAID_KEPT messages
+        # id -> its last SAID_KEPT messages, each with whether it announced a new commitment
+        # (its active maneuver or intent differs from the message before it)
+        self.said: dict[str, deque] = {}
         self.liars_caught = 0
         # A track is a noisy report of a flight that started from its sender's own noisy
         # estimate: what both errors can explain is not a lie (their 99.9 % 3D bound).
@@ -471,8 +473,10 @@ class JointAgent:
                 continue
             said = self.said.setdefault(other, deque(maxlen=SAID_KEPT))
             latest = self.belief.messages.get(other)
-            if latest is not None and (not said or said[-1].sequence != latest.sequence):
-                said.append(latest)
+            if latest is not None and (not said or said[-1][0].sequence != latest.sequence):
+                before = said[-1][0] if said else None
+                said.append((latest, before is not None and (
+                    latest.active != before.active or latest.intent != before.intent)))
             checked = self._declaration(said, now)
             if checked is None:
                 continue
@@ -491,10 +495,10 @@ class JointAgent:
     def _declaration(self, said, now):
         """Return (message, its trajectories) to check a sender's track against now, or None.
 
-        said: the sender's last messages, oldest first. The flight follows the present
-        trajectory of the last commitment it announced. A commitment younger than
-        `liar_change_age_s` has had too little time to move the flight beyond the tolerance,
-        so the newest declaration at least that old governs: the one of about
+        said: the sender's last (message, whether it announced a new commitment), oldest first.
+        The flight follows the present trajectory of the last commitment it announced. A
+        commitment younger than `liar_change_age_s` has had too little time to move the flight
+        beyond the tolerance, so the newest declaration at least that old governs: the one of about
         `liar_check_age_s` ago, or a later one that announced a new commitment. A sender that
         announced more than `liar_excused_changes` commitments since the old declaration is
         held to that declaration's options (the nearest counts: with the lead, each is what a
@@ -504,15 +508,14 @@ class JointAgent:
         p = self.parameters
         old = None
         for index in range(len(said) - 1, -1, -1):
-            if said[index].stamp <= now - p.liar_check_age_s + 1e-9:
+            if said[index][0].stamp <= now - p.liar_check_age_s + 1e-9:
                 old = index
                 break
-        if old is None or said[old].current is None:
+        if old is None or said[old][0].current is None:
             return None
-        messages = list(said)[old:]
-        changes = [later for before, later in zip(messages, messages[1:])
-                   if later.active != before.active or later.intent != before.intent]
-        reference = messages[0]
+        entries = list(said)[old:]
+        changes = [message for message, announced in entries[1:] if announced]
+        reference = entries[0][0]
         if len(changes) > p.liar_excused_changes:
             return reference, [reference.current, *reference.positions] + \
                 ([] if reference.recovery is None else [reference.recovery])
@@ -736,8 +739,10 @@ class JointAgent:
             own_intrusion = np.zeros(1)
         # The cluster commits together: when the first intrusion of its present trajectories
         # begins within the lead, every member flies its part (all compute the same instant).
-        intruding = np.array([(i, j) for i in cluster for j in cluster
-                              if i < j and present[i, j] < 0.0], dtype=np.int64).reshape(-1, 2)
+        members = np.array(cluster, dtype=np.int64)
+        first, second = np.meshgrid(members, members, indexing='ij')
+        touching = (first < second) & (present[first, second] < 0.0)
+        intruding = np.stack([first[touching], second[touching]], axis=1)
         trigger = math.inf
         if len(intruding):
             trigger = float(_first_intrusions(
@@ -757,13 +762,14 @@ class JointAgent:
         pads (P, M, M) m, inf-padded, of the node pairs i < j; pair_of (n, n): a pair's row
         of pads (-1: none).
         """
-        wanted = sorted({(min(i, j), max(i, j)) for i in variables
-                         for j in np.flatnonzero(near[i]).tolist()})
         n, widest = len(counts), stacked.shape[1]
+        # The pairs (i < j) of a variable and a node near it, in order (near is symmetric).
+        wanted = np.zeros((n, n), dtype=np.bool_)
+        wanted[variables] = near[variables]
+        pairs = np.argwhere(np.triu(wanted | wanted.T))
         pair_of = np.full((n, n), -1, dtype=np.int64)
-        if not wanted:
+        if not len(pairs):
             return np.zeros((0, widest, widest)), pair_of
-        pairs = np.array(wanted, dtype=np.int64)
         pair_of[pairs[:, 0], pairs[:, 1]] = np.arange(len(pairs))
         algorithm = self.algorithm
         pads = _pair_pads(stacked, counts, t0s, pairs, False, algorithm.ud_a, algorithm.ud_b,
