@@ -270,6 +270,26 @@ def test_bad_scenario_exits_2_before_any_process_starts(tmp_path, graph_env):
     assert result.returncode == 2 and '--loss' in result.stderr and not out.exists()
 
 
+def test_a_second_graph_in_a_taken_domain_does_not_start(tmp_path, graph_env):
+    """While another graph holds the ROS domain on this host: exit 1, naming it; nothing starts.
+
+    Two graphs in one domain would hear each other's ticks and datalink.
+    """
+    from fwca_sim import launcher
+    holder = launcher.claim_domain(graph_env)
+    try:
+        out = tmp_path / 'out'
+        result = fwca(['run', 'head_on', '--out', str(out)], graph_env, check=False)
+        assert result.returncode == 1
+        assert f"ROS domain {graph_env['ROS_DOMAIN_ID']} is taken" in result.stderr
+        assert f'pid {os.getpid()}' in result.stderr and '--domain-id' in result.stderr
+        assert 'Traceback' not in result.stderr and not out.exists()
+    finally:
+        holder.close()
+    again = launcher.claim_domain(graph_env)  # free again once its holder let go
+    again.close()
+
+
 def kill_mid_run(tmp_path, env, marker, run_args=('four_aircraft', '--mode', 'realtime'),
                  agents=4):
     """Start `fwca run`, SIGKILL its child process whose command line holds `marker` mid-flight.

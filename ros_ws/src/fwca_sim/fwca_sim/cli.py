@@ -97,12 +97,15 @@ def command_run(options):
     scenario = load_or_exit(resolve_scenario(options.scenario))
     _check_overrides(options)
     agents = [] if options.no_ca else [s.id for s in scenario.aircraft if s.cooperative]
+    env = launcher.graph_environment(options.domain_id)
+    domain_lock = _claim_domain_or_say(launcher, env)
+    if domain_lock is None:
+        return 1
     keys, scratch = _datalink_keys(options, agents)
     out = _output_dir(options, scenario)
     if keys is not None:
         shutil.copyfile(keys / KEYSTORE_FILE, out / KEYSTORE_FILE)
     mcap_path = out / 'run.mcap'
-    env = launcher.graph_environment(options.domain_id)
     if options.mode == 'realtime':
         world_mode, rate = 'realtime', 1.0
     elif agents:
@@ -175,6 +178,7 @@ def command_run(options):
         monitor.stop()
         if server is not None:
             server.stop()
+        domain_lock.close()  # every process of the graph has stopped: the domain is free
         if scratch is not None:
             scratch.cleanup()  # the run's own signing keys are used once, then gone
     summary = _summarise(mcap_path, out)
@@ -383,8 +387,25 @@ def command_replay(options):
         print(f'fwca: --rate: must be > 0, got {options.rate}', file=sys.stderr)
         return EXIT_BAD_INPUT
     os.environ.update(launcher.graph_environment(options.domain_id))
-    replay(path, options.rate, options.wait_for_subscribers, options.wait_timeout)
+    domain_lock = _claim_domain_or_say(launcher, os.environ)
+    if domain_lock is None:
+        return 1
+    with domain_lock:
+        replay(path, options.rate, options.wait_for_subscribers, options.wait_timeout)
     return 0
+
+
+def _claim_domain_or_say(launcher, env):
+    """Return the lock of the graph's ROS domain, or None having said who holds it."""
+    try:
+        return launcher.claim_domain(env)
+    except launcher.DomainBusyError as busy:
+        domain, holder = busy.args
+        print(f'fwca: ROS domain {domain} is taken by another fwca graph on this host '
+              f'({holder or "its lock names no process"}): two graphs in one domain hear '
+              'each other. Wait for it to end, or give this one its own --domain-id N '
+              '(or ROS_DOMAIN_ID)', file=sys.stderr)
+        return None
 
 
 def command_world(options):

@@ -5,11 +5,13 @@ Every child gets SIGTERM if this process dies (PR_SET_PDEATHSIG), so none outliv
 
 import ctypes
 from dataclasses import dataclass, replace
+import fcntl
 import json
 import os
 from pathlib import Path
 import signal
 import subprocess
+import tempfile
 import time
 
 import yaml
@@ -196,6 +198,36 @@ def graph_environment(domain_id=None):
         env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
     return env
+
+
+class DomainBusyError(Exception):
+    """Another fwca graph on this host holds the ROS domain (domain, what its lock says)."""
+
+
+def claim_domain(env):
+    """Hold this host's lock of the graph's ROS domain for as long as the returned file is open.
+
+    Two graphs in one domain meet: each one's agents would hear the other's ticks and datalink,
+    and each recorder would record both. A run takes the lock of its domain (a file in the
+    temporary directory, shared by every user of the host); while another holds it, raise
+    DomainBusyError. Graphs on other hosts in a domain with discovery beyond localhost meet
+    too, and no lock on this host sees them.
+    """
+    domain = env.get('ROS_DOMAIN_ID') or '0'
+    path = Path(tempfile.gettempdir()) / f'fwca-ros-domain-{domain}.lock'
+    handle = open(path, 'a+')
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.seek(0)
+        holder = handle.read().strip()
+        handle.close()
+        raise DomainBusyError(domain, holder) from None
+    handle.seek(0)
+    handle.truncate()
+    handle.write(f'pid {os.getpid()}\n')
+    handle.flush()
+    return handle
 
 
 def node_environment(env, executable):
