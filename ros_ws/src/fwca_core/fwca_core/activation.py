@@ -12,12 +12,14 @@ threshold and the new one improves the PMR by `switch_gain`.
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+import math
 from typing import Any, TYPE_CHECKING
 
+import numpy as np
 from numpy.typing import ArrayLike
 
 from .algorithm_config import AlgorithmConfig, ManeuverStyle, masd
-from .evaluation import Choice, common_grid, pad_matrix
+from .evaluation import Choice, worst_pads
 from .flight import AutopilotCommand
 
 if TYPE_CHECKING:
@@ -89,12 +91,6 @@ class Activation:
             return [(message.positions[k:k + 1], message.stamp)]
         return [(message.current[None], message.stamp)]
 
-    def _range(self, own_time, own_positions, positions, t0):
-        """Return the cone-to-cone predicted minimum range, m (eq. 10, radii subtracted)."""
-        times = common_grid([own_time, t0], self.step, self.algorithm.prediction_points)
-        return float(pad_matrix(own_positions, own_time, positions, t0, times,
-                                self.algorithm.ud_a, self.algorithm.ud_b, self.step).min())
-
     def predicted_minimum_ranges(self, belief: 'Belief', choice: Choice, own_positions: ArrayLike,
                                  now: float, kind: str = 'chosen',
                                  others: Iterable[str] | None = None
@@ -103,14 +99,24 @@ class Activation:
 
         :param others: ids to check (default: the participants)
         """
-        ranges = {}
         others = [t.id for t in belief.threats] if others is None else sorted(others)
-        for other in others:
-            futures = self._futures(belief, other, choice.solution.get(other, ''), now, kind)
-            pmr = min(self._range(belief.own.time, own_positions, positions, t0)
-                      for positions, t0 in futures)
-            ranges[other] = (pmr, self.threshold(belief.tracks[other].wing_span))
-        return ranges
+        futures = [(other, positions, t0) for other in others for positions, t0 in
+                   self._futures(belief, other, choice.solution.get(other, ''), now, kind)]
+        if not futures:
+            return {}
+        # The cone-to-cone predicted minimum range of each future (eq. 10, radii subtracted),
+        # all in one compiled call.
+        assert belief.own.time is not None  # own_positions were predicted
+        ranges_m = worst_pads(own_positions, belief.own.time,
+                              np.stack([positions for _, positions, _ in futures]),
+                              [1] * len(futures), [t0 for _, _, t0 in futures],
+                              self.algorithm.ud_a, self.algorithm.ud_b, self.step,
+                              self.algorithm.prediction_points).tolist()
+        pmr: dict[str, float] = {}
+        for (other, _, _), value in zip(futures, ranges_m):
+            pmr[other] = min(pmr.get(other, math.inf), value)
+        return {other: (pmr[other], self.threshold(belief.tracks[other].wing_span))
+                for other in others}
 
     def _crossing(self, belief, choice, now):
         """Return (ranges, whether the preferred's PMR is below the threshold or soon will be).

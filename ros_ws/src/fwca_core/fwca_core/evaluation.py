@@ -157,6 +157,41 @@ def pad_matrix(positions_i: ArrayLike, t0_i: float, positions_j: ArrayLike, t0_j
 
 
 @numba.njit(cache=True)
+def _worst_pads(own, t0, options, counts, t0s, ud_a, ud_b, step, points):
+    """Return (Q,) m: the smallest PAD of own trajectories against each of Q nodes' options.
+
+    own (M, K, 3) predicted at t0 s; options (Q, Mmax, K, 3), each node's counts[q] first
+    rows, predicted at t0s[q]; each value is pad_matrix's minimum on common_grid's instants.
+    """
+    out = np.full(options.shape[0], np.inf)
+    for q in range(options.shape[0]):
+        start = max(t0, t0s[q]) + step
+        end = min(t0, t0s[q]) + step * points
+        count = int(math.floor((end - start) / step + 1e-9)) + 1
+        if count <= 0:
+            continue
+        times = start + step * np.arange(count)
+        out[q] = _pad_kernel(own, t0, options[q, :counts[q]], t0s[q], times, ud_a, ud_b,
+                             step).min()
+    return out
+
+
+def worst_pads(own: ArrayLike, t0: float, options: NDArray[np.float64], counts: ArrayLike,
+               t0s: ArrayLike, ud_a: float, ud_b: float, step: float,
+               points: int) -> NDArray[np.float64]:
+    """Return (Q,) m: the smallest PAD of own trajectories (M, K, 3) against each of Q others.
+
+    options (Q, Mmax, K, 3): each other's counts[q] trajectories, predicted at t0s[q] s. One
+    compiled call for a check against many aircraft, each value pad_matrix(...).min() on the
+    common grid (a pad_matrix call per aircraft costs more in Python than in its kernel).
+    """
+    return _worst_pads(np.ascontiguousarray(own, dtype=np.float64), float(t0),
+                       np.ascontiguousarray(options, dtype=np.float64),
+                       np.asarray(counts, dtype=np.int64), np.asarray(t0s, dtype=np.float64),
+                       float(ud_a), float(ud_b), float(step), int(points))
+
+
+@numba.njit(cache=True)
 def _evaluate_kernel(positions, counts, t0s, times, ud_a, ud_b, step, combinations):
     """PAD matrices of every pair of members, then every combination's score, in one call.
 

@@ -14,9 +14,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import dynamics as dyn
-from .evaluation import _sample, common_grid, evaluate, MemberOptions, pad_matrix
+from .evaluation import _sample, common_grid, evaluate, MemberOptions, pad_matrix, worst_pads
 from .flight import AutopilotCommand, command_row, trim
-from .strategies.joint import _descend, _first_intrusions, _intrusion, _pair_pads, _worst_pads
+from .strategies.joint import _descend, _first_intrusions, _intrusion, _pair_pads
 from .wind import _run_filters
 
 
@@ -50,8 +50,7 @@ def warm_up(params: NDArray[np.float64]) -> None:
     _descend(pads, pair_of, thresholds, near, kinds, clustered, counts, np.array([1, 0]),
              picks, 0.5, 6)
     _intrusion(0, pads, pair_of, thresholds, near, kinds, clustered, counts, picks)
-    _worst_pads(track, 0.0, options, np.array([2, 1], dtype=np.int64), np.zeros(2), 0.425,
-                1.19, 0.1, 3)
+    worst_pads(track, 0.0, options, [2, 1], [0.0, 0.0], 0.425, 1.19, 0.1, 3)
 
 
 def main() -> None:

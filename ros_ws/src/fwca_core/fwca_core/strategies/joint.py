@@ -47,7 +47,7 @@ from ..algorithm_config import AlgorithmConfig, masd
 from ..belief import Belief, OwnTrajectories, TrajectoryMessage
 from ..cdr import seconds_of, split_stamp
 from ..datalink import TIME_TOLERANCE
-from ..evaluation import _pad_kernel, _sample, common_grid
+from ..evaluation import _pad_kernel, _sample, common_grid, worst_pads
 from ..flight import AutopilotCommand, hold_command_of
 from ..generation import MIN_DIVE_ALTITUDE, velocity_frame
 from ..parameters import parameter
@@ -174,27 +174,6 @@ def _pair_pads(options, counts, t0s, pairs, first_only, ud_a, ud_b, step, points
         cj = 1 if first_only else counts[j]
         out[p, :ci, :cj] = _pad_kernel(options[i, :ci], t0s[i], options[j, :cj], t0s[j],
                                        times, ud_a, ud_b, step)
-    return out
-
-
-@numba.njit(cache=True)
-def _worst_pads(own, t0, options, counts, t0s, ud_a, ud_b, step, points):
-    """Return (Q,) m: the smallest PAD of own trajectories against each of Q nodes' options.
-
-    own (M, K, 3) predicted at t0 s; options (Q, Mmax, K, 3), each node's counts[q] first
-    rows, predicted at t0s[q]. One compiled call for a check against everyone in range; each
-    value is evaluation.pad_matrix's minimum on evaluation.common_grid's instants.
-    """
-    out = np.full(options.shape[0], np.inf)
-    for q in range(options.shape[0]):
-        start = max(t0, t0s[q]) + step
-        end = min(t0, t0s[q]) + step * points
-        count = int(math.floor((end - start) / step + 1e-9)) + 1
-        if count <= 0:
-            continue
-        times = start + step * np.arange(count)
-        out[q] = _pad_kernel(own, t0, options[q, :counts[q]], t0s[q], times, ud_a, ud_b,
-                             step).min()
     return out
 
 
@@ -847,10 +826,9 @@ class JointAgent:
         stacked = np.zeros((len(checked), max(len(o) for _, o in checked), points, 3))
         for q, (_, options) in enumerate(checked):
             stacked[q, :len(options)] = options
-        worst = _worst_pads(np.ascontiguousarray(own_options, dtype=np.float64), float(t0),
-                            stacked, np.array([len(o) for _, o in checked], dtype=np.int64),
-                            np.array([node.t0 for node, _ in checked]), algorithm.ud_a,
-                            algorithm.ud_b, step, points)
+        worst = worst_pads(own_options, t0, stacked, [len(o) for _, o in checked],
+                           [node.t0 for node, _ in checked], algorithm.ud_a, algorithm.ud_b,
+                           step, points)
         margins = {}
         for (node, options), pad in zip(checked, worst.tolist()):
             margin = pad - self.threshold(node.span)
