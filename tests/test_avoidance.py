@@ -8,7 +8,14 @@ import pytest
 from fwca_core import dynamics as dyn
 from fwca_core.agent import Agent, TrajectoryMessage
 from fwca_core.algorithm_config import load_algorithm_config
-from fwca_core.evaluation import combination_count, evaluate, MemberOptions, pad_matrix
+from fwca_core.evaluation import (
+    combination_count,
+    common_grid,
+    evaluate,
+    MemberOptions,
+    pad_matrix,
+    worst_pads,
+)
 from fwca_core.generation import cpa_offsets, generate
 from fwca_core.paths import config_dir, scenarios_dir
 from fwca_core.prediction import maneuver_request, predict, present_motion, uncertainty_radius
@@ -214,6 +221,25 @@ def test_the_pad_matrix_is_eq_5_over_interpolated_options_exactly():
     expected = (distance - radii).min(axis=2)
     pad = pad_matrix(a, t0_a, b, t0_b, times, 0.425, 1.19, STEP)
     np.testing.assert_array_equal(pad, expected)
+
+
+def test_worst_pads_is_each_aircraft_s_pad_matrix_minimum():
+    """Against many aircraft at once, each predicted at its own instant: pad_matrix's minimum.
+
+    One aircraft predicted 6 s later than the own trajectories shares no instant with them:
+    inf, as pad_matrix's empty grid gives.
+    """
+    rng = np.random.default_rng(11)
+    own, t0 = rng.normal(0.0, 40.0, (3, POINTS, 3)).cumsum(axis=1), 10.0
+    counts, t0s = [1, 4, 2, 3], [10.0, 9.8, 10.137, 16.0]
+    options = rng.normal(0.0, 40.0, (4, 4, POINTS, 3)).cumsum(axis=2)
+    worst = worst_pads(own, t0, options, counts, t0s, 0.425, 1.19, STEP, POINTS)
+    for q, (count, other_t0) in enumerate(zip(counts, t0s)):
+        times = common_grid([t0, other_t0], STEP, POINTS)
+        expected = pad_matrix(own, t0, options[q, :count], other_t0, times, 0.425, 1.19,
+                              STEP).min(initial=math.inf)
+        assert worst[q] == expected
+    assert worst[3] == math.inf
 
 
 def three_options(start, velocity, offsets):
