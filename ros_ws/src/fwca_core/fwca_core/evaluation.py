@@ -157,6 +157,15 @@ def pad_matrix(positions_i: ArrayLike, t0_i: float, positions_j: ArrayLike, t0_j
 
 
 @numba.njit(cache=True)
+def _common_times(t0_a, t0_b, step, points):
+    """Return common_grid's instants, s, of two trajectories predicted at t0_a and t0_b."""
+    start = max(t0_a, t0_b) + step
+    end = min(t0_a, t0_b) + step * points
+    count = int(math.floor((end - start) / step + 1e-9)) + 1
+    return start + step * np.arange(max(count, 0))
+
+
+@numba.njit(cache=True)
 def _worst_pads(own, t0, options, counts, t0s, ud_a, ud_b, step, points):
     """Return (Q,) m: the smallest PAD of own trajectories against each of Q nodes' options.
 
@@ -165,12 +174,9 @@ def _worst_pads(own, t0, options, counts, t0s, ud_a, ud_b, step, points):
     """
     out = np.full(options.shape[0], np.inf)
     for q in range(options.shape[0]):
-        start = max(t0, t0s[q]) + step
-        end = min(t0, t0s[q]) + step * points
-        count = int(math.floor((end - start) / step + 1e-9)) + 1
-        if count <= 0:
+        times = _common_times(t0, t0s[q], step, points)
+        if times.shape[0] == 0:
             continue
-        times = start + step * np.arange(count)
         out[q] = _pad_kernel(own, t0, options[q, :counts[q]], t0s[q], times, ud_a, ud_b,
                              step).min()
     return out

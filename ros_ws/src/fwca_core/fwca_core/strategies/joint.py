@@ -47,7 +47,7 @@ from ..algorithm_config import AlgorithmConfig, masd
 from ..belief import Belief, OwnTrajectories, TrajectoryMessage
 from ..cdr import seconds_of, split_stamp
 from ..datalink import TIME_TOLERANCE
-from ..evaluation import _pad_kernel, _sample, common_grid, worst_pads
+from ..evaluation import _common_times, _pad_kernel, _sample, common_grid, worst_pads
 from ..flight import AutopilotCommand, hold_command_of
 from ..generation import MIN_DIVE_ALTITUDE, velocity_frame
 from ..parameters import parameter
@@ -164,12 +164,9 @@ def _pair_pads(options, counts, t0s, pairs, first_only, ud_a, ud_b, step, points
     out = np.full((count_pairs, widest, widest), np.inf)
     for p in range(count_pairs):
         i, j = pairs[p, 0], pairs[p, 1]
-        start = max(t0s[i], t0s[j]) + step
-        end = min(t0s[i], t0s[j]) + step * points
-        count = int(math.floor((end - start) / step + 1e-9)) + 1
-        if count <= 0:
+        times = _common_times(t0s[i], t0s[j], step, points)
+        if times.shape[0] == 0:
             continue
-        times = start + step * np.arange(count)
         ci = 1 if first_only else counts[i]
         cj = 1 if first_only else counts[j]
         out[p, :ci, :cj] = _pad_kernel(options[i, :ci], t0s[i], options[j, :cj], t0s[j],
