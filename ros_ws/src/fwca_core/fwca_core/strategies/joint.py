@@ -241,11 +241,7 @@ def _first_intrusions(options, t0s, pairs, thresholds, ud_a, ud_b, step, points)
     at_j = np.empty(3)
     for p in range(pairs.shape[0]):
         i, j = pairs[p, 0], pairs[p, 1]
-        start = max(t0s[i], t0s[j]) + step
-        end = min(t0s[i], t0s[j]) + step * points
-        count = int(math.floor((end - start) / step + 1e-9)) + 1
-        for k in range(max(count, 0)):
-            t = start + step * k
+        for t in _common_times(t0s[i], t0s[j], step, points):
             _sample(options[i], 0, t, t0s[i], step, at_i)
             _sample(options[j], 0, t, t0s[j], step, at_j)
             gap = math.sqrt((at_i[0] - at_j[0]) ** 2 + (at_i[1] - at_j[1]) ** 2 +
