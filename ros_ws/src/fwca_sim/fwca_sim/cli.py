@@ -168,7 +168,7 @@ def command_run(options):
             _summarise_partial(mcap_path, out)
             return 1
         # The world is done: the others follow it (agents on its status, recorder once quiet).
-        launcher.wait_all(processes, timeout=30.0)
+        launcher.wait_all(processes, timeout=launcher.end_wait_s())
         _stop_all(processes)
     except KeyboardInterrupt:
         _stop_all(processes)

@@ -17,6 +17,8 @@ import time
 import yaml
 
 PR_SET_PDEATHSIG = 1
+RECORDER_QUIET_S = 1.0  # the recorder stops once nothing arrived for this long after the end
+CLOSE_ALLOWANCE_S = 10.0  # s: the recorder's MCAP summary and index, on a loaded machine
 
 
 @dataclass(frozen=True)
@@ -91,8 +93,19 @@ def graph_plan(scenario, config_dir, agents, world_mode, rate, recording, metada
                                              for node in process.nodes()}}
     plan.insert(0, NodePlan('recorder', 'recorder', {
         'output': str(recording), 'topics': recorded(scenario.aircraft_ids, agents),
-        'metadata': json.dumps(recorder_metadata), 'stop_when_quiet': 1.0}))
+        'metadata': json.dumps(recorder_metadata), 'stop_when_quiet': RECORDER_QUIET_S}))
     return plan
+
+
+def end_wait_s() -> float:
+    """Return how long, s, to wait after the world's end for every process to end by itself.
+
+    The recorder may wait topics.END_WAIT_S for the last messages, then RECORDER_QUIET_S of
+    quiet, then write the MCAP index: stopped any sooner, a run on a loaded machine would lose
+    the end of its recording.
+    """
+    from .topics import END_WAIT_S
+    return END_WAIT_S + RECORDER_QUIET_S + CLOSE_ALLOWANCE_S
 
 
 def executables_dir():
