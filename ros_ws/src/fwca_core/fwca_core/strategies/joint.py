@@ -929,13 +929,19 @@ class JointAgent:
         return hold_command_of(own.plan)
 
     def _check_agreement(self, now):
-        """Settle the assumptions made at commitments against what the members committed."""
+        """Settle the assumptions made at commitments against what the members committed.
+
+        Each by the member's first message stamped at or after the activation instant: the one
+        stamped at it carries what the member committed at that same tick (activation runs
+        before prediction). A member due later settles with its first commitment within
+        `min_dwell`; a switch after committing is the member's own move (counted as a switch).
+        """
         window = self.algorithm.min_dwell_s
         still = []
         for member, assumed, since in self.pending:
             message = self.belief.messages.get(member)
             settled = None
-            if message is not None and message.stamp > since + 1e-9:
+            if message is not None and message.stamp >= since - 1e-9:
                 if message.active:
                     settled = message.active == assumed
                 elif assumed == CONTINUE:
