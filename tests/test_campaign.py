@@ -336,9 +336,11 @@ def test_statistics_against_hand_computed_values():
     scipy_interval = relative_risk(7, 400, 90, 400).confidence_interval(0.95)
     assert katz_interval(7, 400, 90, 400) == pytest.approx(
         (scipy_interval.low, scipy_interval.high), rel=1e-12)
-    # No loss with avoidance: ratio 0, interval from the Haldane-Anscombe corrected counts.
+    # No loss with avoidance: ratio 0, from 0 to the upper bound of the Haldane-Anscombe
+    # corrected counts (whose own lower bound lies above the ratio).
     ratio, (low, high) = risk_ratio(0, 200, 150, 200)
-    assert ratio == 0.0 and low > 0.0 and high == pytest.approx(
+    assert katz_interval(0.5, 201.0, 150.5, 201.0)[0] > 0.0
+    assert ratio == 0.0 and low == 0.0 and high == pytest.approx(
         katz_interval(0.5, 201.0, 150.5, 201.0)[1])
     assert math.isnan(risk_ratio(3, 10, 0, 10)[0])
 

@@ -10,8 +10,8 @@ Statistics (each method named in the report):
 - the risk ratio is P(LoS | avoidance) / P(LoS | baseline) over the same encounters, its 95 %
   interval Katz's log method (as scipy.stats.contingency.relative_risk computes it; a test holds
   the two equal); when the avoidance arm has no loss Katz's interval is undefined, so 0.5 is added
-  to each count for the interval alone (Haldane-Anscombe), and the report says so. With no loss
-  in the baseline the ratio is undefined (reported as null).
+  to each count for the upper bound alone (Haldane-Anscombe) and the lower bound is 0, and the
+  report says so. With no loss in the baseline the ratio is undefined (reported as null).
 """
 
 import json
@@ -27,7 +27,7 @@ CONFIDENCE = 0.95
 WORST_LISTED = 20
 RATE_METHOD = 'Clopper-Pearson exact (scipy.stats.binomtest)'
 RATIO_METHOD = ('Katz log, as scipy.stats.contingency.relative_risk computes it; with no loss '
-                'in the avoidance arm, 0.5 added to each count for the interval '
+                'in the avoidance arm, 0 to the upper bound of 0.5 added to each count '
                 '(Haldane-Anscombe)')
 FIGURES = ('min_distance_cdf', 'loss_rate_by_n', 'risk_ratio_heatmap')
 
@@ -59,9 +59,11 @@ def risk_ratio(cases, total, control_cases, control_total):
         return math.nan, (math.nan, math.nan)
     ratio = (cases / total) / (control_cases / control_total)
     if cases == 0:
-        # Katz's interval needs every cell non-zero: Haldane-Anscombe's 0.5 for the interval.
-        return ratio, katz_interval(cases + 0.5, total + 1.0, control_cases + 0.5,
-                                    control_total + 1.0)
+        # Katz's interval needs every cell non-zero: Haldane-Anscombe's 0.5 for its upper
+        # bound. Its lower bound would sit above the ratio itself (0): with no loss seen the
+        # data cannot rule out 0, as Clopper-Pearson's lower bound of a rate is then 0 too.
+        return ratio, (0.0, katz_interval(cases + 0.5, total + 1.0, control_cases + 0.5,
+                                          control_total + 1.0)[1])
     return ratio, katz_interval(cases, total, control_cases, control_total)
 
 
