@@ -102,10 +102,15 @@ class RecorderNode(Node):
             'without a message (0: only on SIGINT/SIGTERM)')
         self.finished_at = None
         self.last_write = time.monotonic()
-        # What the world's 'finished' status says was sent: every agent's datalink messages,
-        # and then each agent publishes its final datalink counts once. The recorder waits for
-        # them all (at most topics.END_WAIT_S) before the quiet rule may stop it, so a loaded
-        # machine, where the last messages take more than the quiet time, loses none.
+        # What the world's 'finished' status says was sent: its own truth samples, every
+        # agent's datalink messages, and then each agent publishes its final datalink counts
+        # once. The recorder waits for them all (at most topics.END_WAIT_S) before the quiet
+        # rule may stop it, so a loaded machine, where the last messages take more than the
+        # quiet time (a UDP sample lost on a link is sent again at the writer's next
+        # heartbeat), loses none.
+        self.truth_expected = None
+        self.truth_recorded = 0
+        self.truth_channels = set()
         self.datalink_expected = None
         self.datalink_recorded = 0
         self.stats_expected = set()
@@ -163,6 +168,8 @@ class RecorderNode(Node):
             self.stamped.add(channel_id)
         if type_name == 'rosgraph_msgs/msg/Clock':
             self.clock_channels.add(channel_id)
+        if type_name == topics.TRUTH.type and topic.endswith('/truth'):
+            self.truth_channels.add(channel_id)
         if topic.endswith(DATALINK_STATS_SUFFIX):
             self.stats_channels[channel_id] = topic.removesuffix(
                 DATALINK_STATS_SUFFIX).rpartition('/')[2]
@@ -215,7 +222,9 @@ class RecorderNode(Node):
         if self.live is not None:
             self.live.log(channel_id, data, log_time)
         self.last_write = time.monotonic()
-        if channel_id == self.channels.get(self.datalink_topic):
+        if channel_id in self.truth_channels:
+            self.truth_recorded += 1
+        elif channel_id == self.channels.get(self.datalink_topic):
             self.datalink_recorded += 1
         elif channel_id in self.stats_channels:
             self.stats_recorded.add(self.stats_channels[channel_id])
@@ -226,12 +235,15 @@ class RecorderNode(Node):
     def _expect(self, data):
         """Note what the world's 'finished' status says is still to come."""
         try:
-            text = deserialize_message(data, String).data
-            published = json.loads(text).get('datalink_published', {})
+            document = json.loads(deserialize_message(data, String).data)
+            published = document.get('datalink_published', {})
             self.datalink_expected = int(sum(published.values()))
             self.stats_expected = {sender for sender in published if sender}
+            truth = document.get('truth_published')
+            self.truth_expected = None if truth is None else int(truth)
         except (ValueError, TypeError, AttributeError):
             self.datalink_expected = None  # a status it cannot read: the quiet rule alone
+            self.truth_expected = None
 
     def done(self):
         """Return whether the run is over.
@@ -242,9 +254,10 @@ class RecorderNode(Node):
         if self.quiet_after_finish <= 0.0 or self.finished_at is None:
             return False
         now = time.monotonic()
-        complete = self.datalink_expected is None or (
+        complete = (self.datalink_expected is None or (
             self.datalink_recorded >= self.datalink_expected
-            and self.stats_recorded >= self.stats_expected)
+            and self.stats_recorded >= self.stats_expected)) and (
+            self.truth_expected is None or self.truth_recorded >= self.truth_expected)
         if not complete and now - self.finished_at < topics.END_WAIT_S:
             return False
         return now - self.last_write > self.quiet_after_finish

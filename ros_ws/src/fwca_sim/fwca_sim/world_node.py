@@ -318,10 +318,12 @@ def run_world(node, executor):
         'event': 'finished', 'sim_time': round(node.world.time, 6),
         'wall_time': round(time.monotonic() - wall_start, 3),
         'commands_dropped': node.commands_dropped,
+        # every /<id>/truth sample sent, which the recorder waits for before it stops
+        'truth_published': node.samples * len(node.world.ids),
         # what every agent must have heard before it closes its books
         'datalink_published': node.datalink_published(),
         'datalink_epochs': node.datalink_epochs()}))
-    spin_for(executor, FINAL_DRAIN_S)
+    spin_for(executor, FINAL_DRAIN_S, [node])
 
 
 def main(args=None):
