@@ -677,7 +677,7 @@ def run_agents(nodes, executor):
             f'transport lost {node.transport_lost} datalink messages'
             + (f' (the test hook made it lose {node.debug_losses})'
                if node.debug_lose_every else ''))
-    spin_for(executor, FINAL_DRAIN_S, nodes)
+    spin_for(executor, FINAL_DRAIN_S)
 
 
 def main(args=None):

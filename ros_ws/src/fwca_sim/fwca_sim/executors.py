@@ -13,31 +13,16 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 
 FINAL_DRAIN_S = 0.5  # s a node keeps spinning after its last message, for reliable delivery
-# s at most a process waits, before it goes away, for its readers to acknowledge what it sent
-ACKNOWLEDGED_WAIT_S = 10.0
 
 
-def spin_for(executor, seconds, nodes=()):
-    """Spin `executor` for `seconds` of wall time, then wait for `nodes`' samples to be acked.
+def spin_for(executor, seconds):
+    """Spin `executor` for `seconds` of wall time.
 
-    Before a participant goes away: reliable delivery of what it published last can finish. A
-    sample lost on a UDP link (another host, or a full socket buffer on a loaded machine) is
-    sent again only while its writer lives, so each reliable publisher of `nodes` waits until
-    every reader has acknowledged it (Publisher.wait_for_all_acked), ACKNOWLEDGED_WAIT_S in all
-    at most: a reader that vanished without a word must not hold the process for ever.
+    Before a participant goes away: reliable delivery of what it published last can finish.
     """
-    from rclpy.duration import Duration
-
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.05)
-    deadline = time.monotonic() + ACKNOWLEDGED_WAIT_S
-    for node in nodes:
-        for publisher in node.publishers:
-            left = deadline - time.monotonic()
-            if left <= 0.0:
-                return
-            publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
 
 
 def make_executor():

@@ -323,7 +323,7 @@ def run_world(node, executor):
         # what every agent must have heard before it closes its books
         'datalink_published': node.datalink_published(),
         'datalink_epochs': node.datalink_epochs()}))
-    spin_for(executor, FINAL_DRAIN_S, [node])
+    spin_for(executor, FINAL_DRAIN_S)
 
 
 def main(args=None):
