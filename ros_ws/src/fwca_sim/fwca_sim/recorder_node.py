@@ -105,9 +105,9 @@ class RecorderNode(Node):
         # What the world's 'finished' status says was sent: its own truth samples, every
         # agent's datalink messages, and then each agent publishes its final datalink counts
         # once. The recorder waits for them all (at most topics.END_WAIT_S) before the quiet
-        # rule may stop it, so a loaded machine, where the last messages take more than the
-        # quiet time (a UDP sample lost on a link is sent again at the writer's next
-        # heartbeat), loses none.
+        # rule may stop it, so that on a loaded machine messages that take longer than the
+        # quiet time are still recorded (a reliable sample lost on a UDP link comes again only
+        # at its writer's next heartbeat, and not at all once the writer is gone).
         self.truth_expected = None
         self.truth_recorded = 0
         self.truth_channels = set()
