@@ -11,6 +11,7 @@ lives in agent.Decision).
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, TYPE_CHECKING
 
 import numpy as np
@@ -52,6 +53,12 @@ class TrajectoryMessage:
     intent_format: str = ''
     intent: bytes = b''
 
+    @cached_property
+    def options(self) -> np.ndarray:
+        """(1 + M, K, 3) m ENU: `current`, then `positions` (a message is never changed)."""
+        assert self.current is not None
+        return np.concatenate([self.current[None], self.positions])
+
 
 @dataclass
 class Track:
@@ -90,6 +97,10 @@ class Tracks:
 
     def __contains__(self, aircraft_id):
         return aircraft_id in self.index
+
+    def cooperative_of(self, aircraft_id) -> bool:
+        """Return whether one aircraft of the picture is cooperative (no Track made)."""
+        return bool(self.cooperative[self.index[aircraft_id]])
 
     def __getitem__(self, aircraft_id) -> Track:
         track = self._made.get(aircraft_id)

@@ -32,6 +32,8 @@ Beyond the paper (docs/algorithm.md, "The joint strategy", has the reasons):
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
+from itertools import islice
 import math
 import struct
 from typing import Any, TYPE_CHECKING
@@ -270,9 +272,14 @@ def encode_intent(version: int, commit_time: float | None) -> bytes:
 
 def decode_intent(message: TrajectoryMessage) -> tuple[int, float | None] | None:
     """Return (commit version, commit time or None) of a joint/1 message, or None."""
-    if message.intent_format != INTENT_FORMAT or len(message.intent) != _INTENT.size:
+    return _decoded_intent(message.intent_format, message.intent)
+
+
+@lru_cache(maxsize=4096)  # every receiver decodes every message it hears, each cycle
+def _decoded_intent(intent_format: str, intent: bytes) -> tuple[int, float | None] | None:
+    if intent_format != INTENT_FORMAT or len(intent) != _INTENT.size:
         return None
-    version, commit_time = _INTENT.unpack(message.intent)
+    version, commit_time = _INTENT.unpack(intent)
     return version, None if math.isnan(commit_time) else commit_time
 
 
@@ -464,7 +471,9 @@ class JointAgent:
             other = picture.ids[k]
             if not picture.cooperative[k]:
                 continue
-            said = self.said.setdefault(other, deque(maxlen=SAID_KEPT))
+            said = self.said.get(other)
+            if said is None:
+                said = self.said[other] = deque(maxlen=SAID_KEPT)
             latest = self.belief.messages.get(other)
             if latest is not None and (not said or said[-1][0].sequence != latest.sequence):
                 before = said[-1][0] if said else None
@@ -499,16 +508,19 @@ class JointAgent:
         flight that none of them declared.
         """
         p = self.parameters
-        old = None
-        for index in range(len(said) - 1, -1, -1):
-            if said[index][0].stamp <= now - p.liar_check_age_s + 1e-9:
-                old = index
+        limit = now - p.liar_check_age_s + 1e-9
+        old = len(said)
+        for message, _ in reversed(said):
+            old -= 1
+            if message.stamp <= limit:
                 break
-        if old is None or said[old][0].current is None:
+        else:
             return None
-        entries = list(said)[old:]
-        changes = [message for message, announced in entries[1:] if announced]
+        entries = list(islice(said, old, None))
         reference = entries[0][0]
+        if reference.current is None:
+            return None
+        changes = [message for message, announced in entries[1:] if announced]
         if len(changes) > p.liar_excused_changes:
             return reference, [reference.current, *reference.positions] + \
                 ([] if reference.recovery is None else [reference.recovery])
@@ -616,9 +628,8 @@ class JointAgent:
         heard = {}
         for k in self.in_range:
             other_id = self._ids[k]
-            track = tracks[other_id]
             message = self.belief.fresh(other_id, now) \
-                if track.cooperative and other_id not in self.liars else None
+                if tracks.cooperative_of(other_id) and other_id not in self.liars else None
             heard[other_id] = message
             if message is not None and now - message.stamp <= p.delay_bound_s + TIME_TOLERANCE:
                 stamps.append(message.stamp)
@@ -636,7 +647,6 @@ class JointAgent:
             self.algorithm.prediction_step_s
         for k in self.in_range:
             other_id = self._ids[k]
-            track = tracks[other_id]
             message = heard[other_id]
             if message is not None and message.current is not None:
                 fresh = now - message.stamp <= p.delay_bound_s + TIME_TOLERANCE
@@ -651,7 +661,7 @@ class JointAgent:
                                       else message.recovery[None]))
                     continue
                 names = [CONTINUE, *message.maneuvers]
-                options = np.concatenate([message.current[None], message.positions])
+                options = message.options
                 if fresh:
                     start = names.index(message.tag) if message.tag in names else 0
                     nodes.append(Node(other_id, MEMBER, options, names, message.stamp,
@@ -660,6 +670,7 @@ class JointAgent:
                     nodes.append(Node(other_id, OBSTACLE, options, names, message.stamp,
                                       message.wing_span))
                 continue
+            track = tracks[other_id]
             straight = present_motion(track.position + (own.time - track.time) *
                                       track.velocity, track.velocity, horizon, points)
             if track.cooperative and other_id not in self.liars:
