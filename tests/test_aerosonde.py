@@ -125,3 +125,68 @@ def test_the_mixed_scenario_flies_both_airframes():
     airspeed = world.truth().outputs[:, dyn.Y_AIRSPEED]
     for spec, speed in zip(scenario.aircraft, airspeed):
         assert speed == pytest.approx(spec.speed, abs=0.5)
+
+
+def _predicted_and_fine(params, speed, altitude, substeps):
+    """Every pool style and a hold, predicted in `substeps` steps per 0.1 s and in 0.005 s."""
+    from fwca_core.algorithm_config import load_algorithm_config
+    styles = load_algorithm_config(config_dir() / 'algorithm.yaml').maneuvers
+    level, hold = flight.trim(params, [0.0, 0.0, altitude], 0.4, speed)
+    starts, rows = [level], [hold]
+    for style in styles:
+        command = flight.AutopilotCommand('maneuver', bank_increment=style.bank_increment_rad,
+                                          load_factor=style.load_factor)
+        row, start = flight.command_row(command, level, params, speed=speed)
+        starts.append(start)
+        rows.append(row)
+    many = np.repeat(params[None], len(rows), axis=0)
+    flown = []
+    for count in (substeps, 20):
+        out = np.empty((len(rows), 50 * count, 3))
+        with np.errstate(all='ignore'):
+            dyn.fly_positions(np.array(starts), np.array(rows), many, 0.1 / count, 50 * count,
+                              out)
+        flown.append(out[:, count - 1::count])
+    return flown
+
+
+@pytest.mark.parametrize('altitude', [0.0, 1500.0, 3000.0])
+def test_its_predictions_take_the_substeps_its_fast_modes_need(altitude):
+    """One RK4 step per 0.1 s sample is far off for the Aerosonde; its substeps hold 0.5 m.
+
+    Every style of the pool and a hold, from level trim at 0.85 of its maximum speed (the
+    fastest a campaign draws), against a 0.005 s integration over the 5 s horizon. The paper's
+    UAV keeps one step per sample (its predictions, and every fingerprint, are unchanged).
+    """
+    from fwca_core.prediction import prediction_substeps, PREDICTION_TOLERANCE_M
+    paper_uav = load_airframe(ROOT / 'config' / 'airframes' / 'paper_uav.yaml').vector
+    assert prediction_substeps(paper_uav, 0.1) == 1
+    substeps = prediction_substeps(PRM, 0.1)
+    assert 1 < substeps < 20
+    speed = 0.85 * AEROSONDE.max_speed
+    coarse, fine = _predicted_and_fine(PRM, speed, altitude, 1)
+    error = np.abs(coarse - fine).max(axis=(1, 2))
+    assert not np.all(error <= PREDICTION_TOLERANCE_M)  # the premise: one step is not enough
+    predicted, fine = _predicted_and_fine(PRM, speed, altitude, substeps)
+    assert np.abs(predicted - fine).max() <= PREDICTION_TOLERANCE_M
+
+
+def test_a_prediction_of_both_airframes_flies_each_in_its_own_steps():
+    """prediction.predict of a paper UAV and an Aerosonde: each row as if predicted alone."""
+    from fwca_core.prediction import predict, prediction_substeps, PredictionRequest
+    paper_uav = load_airframe(ROOT / 'config' / 'airframes' / 'paper_uav.yaml').vector
+    requests = []
+    for params, speed in ((paper_uav, 80.0), (PRM, 35.0), (paper_uav, 70.0)):
+        state, hold = flight.trim(params, [0.0, 0.0, 1000.0], 0.2, speed)
+        command = flight.AutopilotCommand('maneuver', bank_increment=math.radians(60.0),
+                                          load_factor=5.0)
+        row, start = flight.command_row(command, state, params, speed=speed)
+        requests.append(PredictionRequest(start, params, row))
+    together = predict(requests, 5.0, 50)
+    assert np.isfinite(together).all()
+    for request, rows in zip(requests, together):
+        count = prediction_substeps(request.params, 0.1)
+        alone = np.empty((1, 50 * count, 3))
+        dyn.fly_positions(request.state[None].copy(), request.command[None],
+                          request.params[None], 0.1 / count, 50 * count, alone)
+        assert np.array_equal(rows, alone[0, count - 1::count])

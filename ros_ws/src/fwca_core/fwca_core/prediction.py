@@ -4,20 +4,23 @@ Each trajectory is the aircraft's own 6DOF model and autopilot (`dynamics.closed
 with that aircraft's airframe parameters) flown from its present state with the maneuver's command,
 sampled at `points` instants dt = horizon / points ... horizon, each with the cone radius
 UD(dt) = a dt^2 + b dt (eq. 11). Every requested trajectory of every aircraft goes through one
-compiled call (`dynamics.fly_positions`), one RK4 step per sample: at 0.1 s steps the positions
-differ from a 0.005 s integration by under 6 cm over 5 s for every style (docs/algorithm.md), far
-inside the cones.
+compiled call (`dynamics.fly_positions`), in RK4 steps of the sample interval or, for an
+airframe too fast for that, of a whole fraction of it (`prediction_substeps`): the positions stay
+within PREDICTION_TOLERANCE_M of a fine integration over the horizon (docs/algorithm.md).
 """
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import dynamics as dyn
-from .flight import AutopilotCommand, command_row
+from .airframe import P_MAX_SPEED
+from .flight import AutopilotCommand, command_row, trim
 
 if TYPE_CHECKING:
     from .algorithm_config import ManeuverStyle
@@ -72,6 +75,89 @@ def recovery_request(state: Floats, params: Floats, hold_row: Floats) -> Predict
     return PredictionRequest(start, params, hold_row.copy())
 
 
+# m: how far a predicted point may lie from a fine integration of the same flight, over the
+# horizon, for the airframe's substeps to do (inside the calm-air share of the smallest cone).
+PREDICTION_TOLERANCE_M = 0.5
+MAX_SUBSTEPS = 20  # the fine integration: 0.005 s at the paper's 0.1 s samples
+TEST_SPEED_FRACTION = 0.85  # of the airframe's maximum speed: the fastest the campaigns draw
+# (bank increment rad, load factor g) of the test flights: hard rolls and pulls, a push, a pull
+TEST_MANEUVERS = ((-math.pi / 2, 5.0), (0.0, 5.0), (math.pi / 2, 5.0), (0.0, -0.5))
+
+
+def prediction_substeps(params: Floats, step: float) -> int:
+    """Return how many RK4 steps a prediction of this airframe takes per sample interval `step` s.
+
+    The smallest count whose flights stay within PREDICTION_TOLERANCE_M of a MAX_SUBSTEPS
+    integration, for a hold and TEST_MANEUVERS flown for 50 samples from level trim at sea level
+    (the densest air, so the fastest modes) at TEST_SPEED_FRACTION of its maximum speed. RK4 at
+    one step per 0.1 s sample holds the paper's UAV to 7 cm; a small airframe's roll and pitch
+    modes are too fast for it (the Aerosonde's fastest is about 220 1/s: 0.1 s steps diverge).
+    Calm air (the wind and gust entries do not change how fast the modes are); remembered per
+    airframe.
+    """
+    calm = np.array(params, dtype=np.float64)
+    calm[dyn.P_WIND_NORTH:] = 0.0
+    return _substeps(calm.tobytes(), float(step))
+
+
+@lru_cache(maxsize=64)
+def _substeps(calm_params: bytes, step: float) -> int:
+    params = np.frombuffer(calm_params, dtype=np.float64)
+    speed = TEST_SPEED_FRACTION * float(params[P_MAX_SPEED])
+    level, hold = trim(params, [0.0, 0.0, 0.0], 0.0, speed)
+    starts, rows = [level], [hold]
+    for bank_increment, load_factor in TEST_MANEUVERS:
+        row, start = command_row(AutopilotCommand(mode='maneuver', bank_increment=bank_increment,
+                                                  load_factor=load_factor), level, params,
+                                 speed=speed)
+        starts.append(start)
+        rows.append(row)
+    states, commands = np.array(starts), np.array(rows)
+    many = np.repeat(params[None], len(rows), axis=0)
+    samples = 50
+
+    def flown(substeps):
+        fine = np.empty((len(rows), samples * substeps, 3))
+        with np.errstate(all='ignore'):  # a step too long for the airframe overflows
+            dyn.fly_positions(states.copy(), commands, many, step / substeps,
+                              samples * substeps, fine)
+        return fine[:, substeps - 1::substeps]
+
+    reference = flown(MAX_SUBSTEPS)
+    for substeps in range(1, MAX_SUBSTEPS):
+        error = np.abs(flown(substeps) - reference).max()
+        if np.isfinite(error) and error <= PREDICTION_TOLERANCE_M:
+            return substeps
+    return MAX_SUBSTEPS
+
+
+def fly_samples(states: Floats, commands: Floats, param_rows: Sequence[Floats], step: float,
+                points: int, out: Floats) -> None:
+    """dynamics.fly_positions of every row, each airframe in its own prediction_substeps.
+
+    states (N, STATE_SIZE) end at the last sample (in place), out (N, points, 3) m ENU;
+    param_rows: each row's airframe parameters (an aircraft's requests share one array). Rows
+    of one RK4 step per sample go through one call exactly as before; each other count, one more.
+    """
+    known: dict[int, int] = {}  # id of a parameter array -> its substeps
+    for row in param_rows:
+        if id(row) not in known:
+            known[id(row)] = prediction_substeps(row, step)
+    params = np.array(param_rows)
+    counts = np.array([known[id(row)] for row in param_rows], dtype=np.int64)
+    if (counts == 1).all():
+        dyn.fly_positions(states, commands, params, step, points, out)
+        return
+    for substeps in np.unique(counts).tolist():
+        rows = np.flatnonzero(counts == substeps)
+        group = states[rows]
+        fine = np.empty((len(rows), points * substeps, 3))
+        dyn.fly_positions(group, commands[rows], params[rows], step / substeps,
+                          points * substeps, fine)
+        out[rows] = fine[:, substeps - 1::substeps]
+        states[rows] = group
+
+
 def predict(requests: Sequence[PredictionRequest], horizon: float, points: int) -> Floats:
     """Fly every request; return (R, points, 3) ENU positions, m, at dt = step ... horizon.
 
@@ -81,9 +167,8 @@ def predict(requests: Sequence[PredictionRequest], horizon: float, points: int) 
         return np.zeros((0, points, 3))
     states = np.array([r.state for r in requests])
     commands = np.array([r.command for r in requests])
-    params = np.array([r.params for r in requests])
     out = np.empty((len(requests), points, 3))
-    dyn.fly_positions(states, commands, params, horizon / points, points, out)
+    fly_samples(states, commands, [r.params for r in requests], horizon / points, points, out)
     return out
 
 
@@ -118,10 +203,10 @@ def predict_with_lead(plans: Sequence[PredictionPlan], horizon: float, points: i
     lead = min(max(int(lead_points), 0), points - 1)
     states = np.array([plan.present.state for plan in plans])
     commands = np.array([plan.present.command for plan in plans])
-    params = np.array([plan.present.params for plan in plans])
     first = np.empty((len(plans), lead, 3))
     if lead:
-        dyn.fly_positions(states, commands, params, step, lead, first)
+        fly_samples(states, commands, [plan.present.params for plan in plans], step, lead,
+                    first)
     requests: list[PredictionRequest] = []
     for plan, reached in zip(plans, states):
         present = plan.present
