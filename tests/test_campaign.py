@@ -93,6 +93,44 @@ def test_each_family_baseline_conflicts_or_misses_inside_the_envelope(family):
         assert gaps[np.triu_indices(len(starts), 1)].min() > scenario.safe_distance
 
 
+def test_overtakers_fly_the_fastest_airframe_of_a_mix():
+    """A mix of the paper UAV and the slower Aerosonde: every overtake can be drawn.
+
+    The overtaken group flies the first airframe drawn, the overtakers the mix's fastest (an
+    Aerosonde, at most 38 m/s, cannot overtake anything by 20 m/s), each inside its envelope.
+    """
+    envelopes = {t: load_airframe(airframe_path(CONFIG, t)) for t in ('paper_uav', 'aerosonde')}
+    model = EncounterModel(envelopes=envelopes, families={'overtake': 1.0}, aircraft=(2, 6),
+                           airframes={'paper_uav': 0.5, 'aerosonde': 0.5})
+    slow_types = set()
+    for k in range(8):
+        document = encounter_document(model, 3, k)
+        scenario = scenario_from_dict(document, f'{document["name"]}.yaml', CONFIG)
+        types = [a['type'] for a in document['aircraft']]
+        slow = len(types) - len(types) // 2
+        assert set(types[slow:]) == {'paper_uav'} and len(set(types[:slow])) == 1
+        slow_types.add(types[0])
+        speeds = [a['speed'] for a in document['aircraft']]
+        assert min(speeds[slow:]) >= max(speeds[:slow]) + 20.0 - 1e-9
+        assert _closest(Engine(scenario, CONFIG, avoidance=False).run()) < \
+            0.6 * scenario.safe_distance
+    assert slow_types == {'paper_uav', 'aerosonde'}
+
+
+def test_a_spec_whose_overtakes_cannot_be_drawn_stops_before_flying(tmp_path, capsys):
+    """Aerosondes alone cannot close 20 m/s: exit 2 naming families.overtake, nothing flown."""
+    spec = _write_spec(tmp_path, 'name: slow\nseed: 1\nencounters: 4\n'
+                                 'airframes: {aerosonde: 1.0}\n')
+    out = tmp_path / 'out'
+    assert cli.main(['campaign', 'run', str(spec), '--out', str(out)]) == 2
+    error = capsys.readouterr().err
+    assert f'{spec}: families.overtake: aerosonde (at most 38.2 m/s) cannot close 20 m/s' in error
+    assert not out.exists()
+    spec.write_text('name: slow\nseed: 1\nencounters: 4\nairframes: {aerosonde: 1.0}\n'
+                    'families: {convergence: 1.0}\naircraft: [2, 4]\n')
+    assert load_spec(spec, CONFIG).encounters == 4
+
+
 def test_an_encounter_is_a_pure_function_of_seed_k_and_family():
     """An encounter is a pure function of seed k and family."""
     model = _model()

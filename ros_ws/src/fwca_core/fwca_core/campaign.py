@@ -35,6 +35,7 @@ from .encounters import (
     FAMILIES,
     family_sizes,
     keyed_generator,
+    overtake_problems,
     parse_encounter_id,
 )
 from .errors import ConfigError
@@ -275,6 +276,9 @@ def spec_from_dict(document: Any, path: str | Path, config_dir: str | Path,
     model = EncounterModel(aircraft=aircraft, families=families, safe_distance=safe,  # type: ignore[arg-type]  # checked above
                            noncooperative_share=share, airframes=airframes,  # type: ignore[arg-type]  # checked above
                            envelopes=envelopes, **model_values)
+    overtakes = overtake_problems(model)
+    if overtakes:
+        raise CampaignError([f'{path}: families.overtake: {problem}' for problem in overtakes])
     try:
         for k in range(min(count, 1)):  # type: ignore[type-var, arg-type]  # checked above
             encounter_document(model, seed, k)  # type: ignore[arg-type]  # checked above; a model that cannot be met fails here

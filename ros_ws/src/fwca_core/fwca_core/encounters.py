@@ -41,6 +41,7 @@ STREAM_SPACING = (2.5, 3.5)
 # to this fraction of the airframe's maximum speed.
 STALL_MARGIN = 1.5
 MAX_SPEED_FRACTION = 0.85
+OVERTAKE_CLOSING = 20.0  # m/s: the least speed an overtaking group has over the overtaken
 MAX_ATTEMPTS = 2000  # draws of one encounter before giving up (a model that cannot be met)
 
 
@@ -80,6 +81,34 @@ class EncounterModel:
         airframe = self.envelopes[airframe_type]
         return (STALL_MARGIN * airframe.stall_speed(altitude),
                 MAX_SPEED_FRACTION * airframe.max_speed)
+
+
+def fastest_airframe(model: EncounterModel) -> str:
+    """Return the airframe type of the model's mix with the highest maximum speed (overtakers)."""
+    return max(sorted(model.airframes), key=lambda t: model.envelopes[t].max_speed)
+
+
+def overtake_problem(fast_type: str, fast_highest: float, slow_type: str, slow_lowest: float,
+                     altitude: float) -> str:
+    """Return why an overtake cannot be drawn: its airspeeds are too close together."""
+    return (f'{fast_type} (at most {fast_highest:.1f} m/s) cannot close '
+            f'{OVERTAKE_CLOSING:g} m/s on {slow_type} (at least {slow_lowest:.1f} m/s at '
+            f'{altitude:.0f} m): give overtake no weight, or add a faster airframe')
+
+
+def overtake_problems(model: EncounterModel) -> list[str]:
+    """Return the problems of a model whose overtakes cannot all be drawn (empty: none)."""
+    if not model.families.get('overtake'):
+        return []
+    fast = fastest_airframe(model)
+    top = model.altitude[1]  # the thinnest air: the highest stall speed
+    fast_highest = model.speed_range(fast, top)[1]
+    problems = []
+    for slow in sorted(model.airframes):
+        slow_lowest = model.speed_range(slow, top)[0]
+        if fast_highest - OVERTAKE_CLOSING < slow_lowest:
+            problems.append(overtake_problem(fast, fast_highest, slow, slow_lowest, top))
+    return problems
 
 
 def family_sizes(family: str, low: int, high: int) -> list[int]:
@@ -300,11 +329,12 @@ class _Builder:
         spacing = self.uniform(*FORMATION_SPACING) * self.safe
         lo_s, hi_s = self.speed_range(range(slow), altitude)
         lo_f, hi_f = self.speed_range(range(slow, self.count), altitude)
-        # the overtakers close at 20 m/s or more, so they start at least 160 m behind
-        slow_speed = self.uniform(lo_s, min(hi_s, hi_f - 20.0))
-        fast_speed = self.uniform(max(lo_f, slow_speed + 20.0), hi_f)
-        if fast_speed < slow_speed + 20.0:
-            raise EncounterModelError('overtake needs airframes 20 m/s apart in speed')
+        # the overtakers close at OVERTAKE_CLOSING m/s or more, so they start 160 m behind or more
+        if hi_f - OVERTAKE_CLOSING < lo_s:
+            raise EncounterModelError('overtake: ' + overtake_problem(
+                self.types[slow], hi_f, self.types[0], lo_s, altitude))
+        slow_speed = self.uniform(lo_s, min(hi_s, hi_f - OVERTAKE_CLOSING))
+        fast_speed = self.uniform(max(lo_f, slow_speed + OVERTAKE_CLOSING), hi_f)
         # from behind and above, below, or level: they reach the slow group's level at t_c
         rise = float(self.rng.choice([-1.0, 0.0, 1.0])) * self.uniform(20.0, 80.0)
         gamma = math.degrees(math.asin(max(-0.2, min(0.2, -rise / (fast_speed * t_c)))))
@@ -400,9 +430,13 @@ def encounter_document(model: EncounterModel, seed: int, k: int, datalink: Mappi
     weights = np.array([model.airframes[t] for t in type_names], dtype=float)
     types = [type_names[int(attributes.choice(len(type_names), p=weights / weights.sum()))]
              for _ in range(count)]
-    if family in ('formations', 'overtake', 'merge', 'ring'):
+    if family in ('formations', 'merge', 'ring'):
         # members of one formation or stream fly one airframe (a real formation does)
         types = [types[0]] * count
+    elif family == 'overtake':
+        # each group one airframe; the overtakers the mix's fastest, so that they can overtake
+        slow = count - count // 2
+        types = [types[0]] * slow + [fastest_airframe(model)] * (count - slow)
     cooperative = [bool(attributes.uniform() >= model.noncooperative_share)
                    for _ in range(count)]
     builder = _Builder(model, _key(seed, k, family, 'geometry'), count, types)
@@ -412,8 +446,13 @@ def encounter_document(model: EncounterModel, seed: int, k: int, datalink: Mappi
         if duration is not None:
             break
     else:
-        raise EncounterModelError(f'could not draw a {family} encounter of {count} aircraft '
-                                  f'in {MAX_ATTEMPTS} attempts (model {model})')
+        flown = ', '.join(sorted(set(types)))
+        raise EncounterModelError(
+            f'could not draw a {family} encounter of {count} aircraft ({flown}) in '
+            f'{MAX_ATTEMPTS} attempts: they must start {START_SEPARATION:g} safe distances '
+            f'({START_SEPARATION * model.safe_distance:g} m) apart and meet within '
+            f'model.conflict_time {model.conflict_time[0]:g}-{model.conflict_time[1]:g} s; slow '
+            f'airframes need fewer aircraft, a smaller safe_distance or a later conflict_time')
     aircraft = []
     for ident, track, airframe, coop in zip(_aircraft_ids(count), tracks, types, cooperative):
         east, north, up = (float(v) for v in track.start)
