@@ -411,6 +411,63 @@ def test_report_counts_pairs_nuisance_and_worst(tmp_path):
     assert report['by_family']['near_miss']['los_baseline'] == 0
 
 
+def test_the_report_judges_the_pairs_avoidance_can_act_on_apart():
+    """With non-cooperative aircraft: lost separation of pairs with a cooperative one, apart.
+
+    Two non-cooperative aircraft meeting count alike in both arms (units 0 and 1 here); the
+    resolvable columns leave them out, and a table flown before the columns existed (None) is
+    left out of that count.
+    """
+    def row(unit, arm, distance, resolvable, cooperative=2):
+        return {'unit': unit, 'encounter': f'convergence-{unit:06d}', 'family': 'convergence',
+                'n_aircraft': 3, 'cooperative': cooperative, 'condition': 0, 'latency': 0.0,
+                'jitter': 0.0, 'loss': 0.0, 'surveillance_noise': 0.0, 'strategy': 'joint',
+                'arm': arm, 'min_distance': distance, 'safe_distance': 60.0,
+                'los': distance < 60.0, 'nmac': distance < 40.8, 'collision': distance < 10.4,
+                'activations': 1, 'maneuvered': 1, 'switches': 0, 'reversals': 0,
+                'error': None, 'closest_pair': 'A-B', 't_closest': 5.0,
+                'resolvable_min_distance': resolvable,
+                'resolvable_los': None if resolvable is None else resolvable < 60.0}
+    rows = []
+    for unit, (with_ca, without) in enumerate([((20, 80), (20, 30)), ((5, 70), (5, 10)),
+                                               ((70, 70), (30, 30)), ((50, 50), (10, 10))]):
+        rows += [row(unit, 'avoidance', *with_ca), row(unit, 'baseline', *without)]
+    rows += [row(4, 'avoidance', 55, None), row(4, 'baseline', 20, None)]
+    overall = build_report(rows)['overall']
+    assert (overall['los_avoidance'], overall['los_baseline']) == (4, 5)
+    resolvable = overall['resolvable']
+    assert resolvable['encounters'] == 4
+    assert (resolvable['los_avoidance'], resolvable['los_baseline']) == (1, 4)
+    assert resolvable['risk_ratio'] == pytest.approx(0.25)
+    everyone = [dict(r, cooperative=3) for r in rows]
+    assert 'resolvable' not in build_report(everyone)['overall']
+
+
+def test_a_flight_tells_the_pairs_avoidance_can_act_on(tmp_path):
+    """Two non-cooperative aircraft head-on beside a cooperative pair that keeps apart.
+
+    The campaign row's min_distance is theirs (lost in both arms); the resolvable columns are
+    the cooperative pair's, who avoid each other with avoidance and not without.
+    """
+    scenario = tmp_path / 'mixed_cooperation.yaml'
+    scenario.write_text(
+        'name: mixed_cooperation\nduration: 12.0\nsafe_distance: 60.0\naircraft:\n'
+        '  - {id: A, position: [0, 1200, 3000], heading: 180, speed: 80, cooperative: false}\n'
+        '  - {id: B, position: [0, 0, 3000], heading: 0, speed: 80, cooperative: false}\n'
+        '  - {id: C, position: [5000, 1200, 3000], heading: 180, speed: 80}\n'
+        '  - {id: D, position: [5000, 0, 3010], heading: 0, speed: 80}\n')
+    spec = _write_spec(tmp_path, f'name: coop\nseed: 1\nencounters: 0\n'
+                                 f'scenarios: [{scenario}]\n')
+    rows = {r['arm']: r for r in fly_encounter(load_spec(spec, CONFIG), 0)}
+    for arm in ('avoidance', 'baseline'):
+        assert rows[arm]['closest_pair'] == 'A-B' and rows[arm]['los'], rows[arm]
+        assert rows[arm]['cooperative'] == 2
+    assert rows['baseline']['resolvable_los']
+    assert rows['baseline']['resolvable_min_distance'] < 20.0
+    assert not rows['avoidance']['resolvable_los']
+    assert rows['avoidance']['resolvable_min_distance'] > 60.0
+
+
 def test_rows_that_arrived_survive_a_cluster_failure(tmp_path, monkeypatch):
     """A failure under the campaign (a lost scheduler) still leaves every arrived row."""
     from fwca_core import campaign_runner

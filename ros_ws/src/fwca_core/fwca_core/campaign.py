@@ -500,6 +500,11 @@ def judge(engine: 'Engine', result: 'EngineResult', scenario: Scenario,
     worst = min(pairs, key=lambda p: p['min_distance'])
     nmac = any(p['min_distance'] < masd(dsd, spans[p['a']], spans[p['b']]) for p in pairs)
     collision = any(p['min_distance'] < 0.5 * (spans[p['a']] + spans[p['b']]) for p in pairs)
+    # A pair of two non-cooperative aircraft is beyond any avoidance: the resolvable columns
+    # judge the pairs with at least one aircraft that avoids (NaN: none).
+    cooperative = {spec.id: spec.cooperative for spec in scenario.aircraft}
+    resolvable = min((p['min_distance'] for p in pairs
+                      if cooperative[p['a']] or cooperative[p['b']]), default=math.nan)
     senses = _maneuver_senses(algorithm)
     switches = reversals = 0
     flying: dict[str, str] = {}
@@ -514,7 +519,9 @@ def judge(engine: 'Engine', result: 'EngineResult', scenario: Scenario,
             flying[event['id']] = event['maneuver']
     return {'min_distance': worst['min_distance'], 'closest_pair': f'{worst["a"]}-{worst["b"]}',
             't_closest': worst['t'], 'los': worst['min_distance'] < scenario.safe_distance,
-            'nmac': nmac, 'collision': collision,
+            'nmac': nmac, 'collision': collision, 'resolvable_min_distance': resolvable,
+            'resolvable_los': None if math.isnan(resolvable)
+            else resolvable < scenario.safe_distance,
             'activations': len(result.activations),
             'maneuvered': len({e['id'] for e in result.events if e['kind'] == 'activation'}),
             'switches': switches, 'reversals': reversals, **coordination_counts(engine)}
@@ -530,7 +537,8 @@ def coordination_counts(engine: 'Engine') -> dict[str, int | None]:
 
 
 _EMPTY_OUTCOME = {'min_distance': math.nan, 'closest_pair': '', 't_closest': math.nan,
-                  'los': None, 'nmac': None, 'collision': None, 'activations': 0,
+                  'los': None, 'nmac': None, 'collision': None,
+                  'resolvable_min_distance': math.nan, 'resolvable_los': None, 'activations': 0,
                   'maneuvered': 0, 'switches': 0, 'reversals': 0,
                   **dict.fromkeys(COUNTERS)}
 

@@ -143,7 +143,36 @@ def summarise(pairs):
             entry['nuisance_rate'] = _rounded(nuisance / len(near))
             entry['nuisance_rate_ci95'] = [_rounded(v, 5)
                                            for v in clopper_pearson(nuisance, len(near))]
+    resolvable = _resolvable(pairs)
+    if resolvable is not None:
+        entry['resolvable'] = resolvable
     entry['errors'] = pairs.errors
+    return entry
+
+
+def _resolvable(pairs):
+    """Return lost separation between pairs with a cooperative aircraft, or None (all cooperate).
+
+    Only where some aircraft do not cooperate: two of them meeting is beyond any avoidance, and
+    counts alike in both arms. Encounters without the columns (older tables) or without a
+    cooperative aircraft are left out.
+    """
+    if not any(r.get('cooperative') is not None and r['cooperative'] < r['n_aircraft']
+               for r in pairs.a):
+        return None
+    known = np.array([a is not None and b is not None for a, b in zip(
+        pairs.column('avoidance', 'resolvable_los'), pairs.column('baseline', 'resolvable_los'))])
+    judged = pairs.subset(known)
+    n = len(judged)
+    entry = {'encounters': n}
+    for arm in ('avoidance', 'baseline'):
+        count = int(judged.column(arm, 'resolvable_los').astype(bool).sum()) if n else 0
+        entry[f'los_{arm}'] = count
+        entry[f'los_{arm}_rate'] = _rounded(count / n) if n else None
+        entry[f'los_{arm}_ci95'] = [_rounded(v, 5) for v in clopper_pearson(count, n)]
+    ratio, interval = risk_ratio(entry['los_avoidance'], n, entry['los_baseline'], n)
+    entry['risk_ratio'] = _rounded(ratio)
+    entry['risk_ratio_ci95'] = [_rounded(v) for v in interval]
     return entry
 
 
@@ -262,6 +291,21 @@ def report_markdown(report, out, title):
     lines += _table('Overall', [('all', o)], 'set')
     lines += _table('By condition (latency / jitter / loss / surveillance noise / strategy)',
                     [(condition_label(c), c) for c in report['conditions']], 'condition')
+    if 'resolvable' in o:
+        lines += ['### Pairs that avoidance can act on', '',
+                  'Some aircraft do not cooperate, and two of them meeting is beyond any '
+                  'avoidance (it counts alike in both arms). Lost separation between pairs with '
+                  'at least one cooperative aircraft:', '',
+                  '| condition | encounters | LoS avoidance | LoS baseline | risk ratio (95 %) |',
+                  '| --- | ---: | ---: | ---: | ---: |']
+        for c in report['conditions'] + [{'condition': 'all', **o}]:
+            r = c.get('resolvable')
+            if r is None:
+                continue
+            name = condition_label(c) if 'latency' in c else 'all'
+            lines.append(f'| {name} | {r["encounters"]} | {_fmt_rate(r, "los", "avoidance")} '
+                         f'| {_fmt_rate(r, "los", "baseline")} | {_fmt_ratio(r)} |')
+        lines.append('')
     lines += _table('By family', list(report['by_family'].items()), 'family')
     lines += _table('By number of aircraft', list(report['by_n'].items()), 'N')
     lines += ['### Nuisance, maneuvers, switches', '',

@@ -65,12 +65,13 @@ SCHEMA = pa.schema([
     ('error', pa.string()), ('wall_s', pa.float64()),
     ('agreement_checks', pa.int64()), ('disagreements', pa.int64()),
     ('liars_caught', pa.int64()),
+    ('resolvable_min_distance', pa.float64()), ('resolvable_los', pa.bool_()),
 ])
 TIMING_COLUMNS = ('wall_s',)
 # Columns added after campaigns had been flown: a stored null there is "not recorded yet",
 # which a resumed campaign does not count as a changed result.
 LATER_COLUMNS = ('agreement_checks', 'disagreements', 'liars_caught', 'wind', 'turbulence',
-                 'mismatch')
+                 'mismatch', 'resolvable_min_distance', 'resolvable_los')
 
 
 def _worker_digest(config_dir=None):
