@@ -97,7 +97,8 @@ def prediction_substeps(params: Floats, step: float) -> int:
     """
     calm = np.array(params, dtype=np.float64)
     calm[dyn.P_WIND_NORTH:] = 0.0
-    return _substeps(calm.tobytes(), float(step))
+    # rounded: the lead's rest, (horizon - lead step) / (points - lead), is step to rounding
+    return _substeps(calm.tobytes(), round(float(step), 9))
 
 
 @lru_cache(maxsize=64)

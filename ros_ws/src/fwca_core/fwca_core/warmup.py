@@ -16,12 +16,19 @@ from numpy.typing import NDArray
 from . import dynamics as dyn
 from .evaluation import _sample, common_grid, evaluate, MemberOptions, pad_matrix, worst_pads
 from .flight import AutopilotCommand, command_row, trim
+from .prediction import prediction_substeps
 from .strategies.joint import _descend, _first_intrusions, _intrusion, _pair_pads
 from .wind import _run_filters
 
 
-def warm_up(params: NDArray[np.float64]) -> None:
-    """Call each compiled function once with a trimmed aircraft of these airframe parameters."""
+def warm_up(params: NDArray[np.float64], prediction_step: float | None = None) -> None:
+    """Call each compiled function once with a trimmed aircraft of these airframe parameters.
+
+    prediction_step: s, given: find the airframe's prediction substeps too (a few ms of test
+    flights, which would otherwise fall in the first prediction's deadline).
+    """
+    if prediction_step is not None:
+        prediction_substeps(params, prediction_step)
     state, command = trim(params, [0.0, 0.0, 1000.0], 0.0, 80.0)
     dyn.step_rk4(state[None].copy(), command[None], params[None], 0.1, 1)
     dyn.fly_positions(state[None].copy(), command[None], params[None], 0.1, 2,

@@ -169,7 +169,7 @@ class AgentNode(Node):
         self.strategy = make_strategy(self.algorithm)
         setup = aircraft_setup(self.scenario, config, self.aircraft_id, dsd)
         self.agent = self.strategy.make_agent(setup)
-        warm_up(setup.params)
+        warm_up(setup.params, self.algorithm.prediction_step_s)
         self.schedule = Schedule(self.algorithm)
         cooperative = [s.id for s in self.scenario.aircraft if s.cooperative]
         self.receiver = Receiver(self.aircraft_id, channel, cooperative, self.schedule,
