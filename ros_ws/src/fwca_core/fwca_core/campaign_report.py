@@ -102,19 +102,31 @@ class _Pairs:
         return len(self.a)
 
 
+def _count(entry, pairs, measure, column):
+    """Put the count, rate and 95 % interval of a boolean column in both arms into entry."""
+    n = len(pairs)
+    for arm in ('avoidance', 'baseline'):
+        count = int(pairs.column(arm, column).astype(bool).sum()) if n else 0
+        entry[f'{measure}_{arm}'] = count
+        entry[f'{measure}_{arm}_rate'] = _rounded(count / n) if n else None
+        entry[f'{measure}_{arm}_ci95'] = [_rounded(v, 5) for v in clopper_pearson(count, n)]
+
+
+def _los_ratio(entry):
+    """Put the risk ratio of entry's lost separation counts, and its interval, into entry."""
+    n = entry['encounters']
+    ratio, interval = risk_ratio(entry['los_avoidance'], n, entry['los_baseline'], n)
+    entry['risk_ratio'] = _rounded(ratio)
+    entry['risk_ratio_ci95'] = [_rounded(v) for v in interval]
+
+
 def summarise(pairs):
     """Return the statistics of a set of paired encounters (one report.json entry)."""
     n = len(pairs)
     entry = {'encounters': n}
     for measure in ('los', 'nmac', 'collision'):
-        for arm in ('avoidance', 'baseline'):
-            count = int(pairs.column(arm, measure).sum()) if n else 0
-            entry[f'{measure}_{arm}'] = count
-            entry[f'{measure}_{arm}_rate'] = _rounded(count / n) if n else None
-            entry[f'{measure}_{arm}_ci95'] = [_rounded(v, 5) for v in clopper_pearson(count, n)]
-    ratio, interval = risk_ratio(entry['los_avoidance'], n, entry['los_baseline'], n)
-    entry['risk_ratio'] = _rounded(ratio)
-    entry['risk_ratio_ci95'] = [_rounded(v) for v in interval]
+        _count(entry, pairs, measure, measure)
+    _los_ratio(entry)
     if n:
         entry['maneuvered_per_encounter'] = _rounded(pairs.column('avoidance',
                                                                   'maneuvered').mean(), 3)
@@ -163,16 +175,9 @@ def _resolvable(pairs):
     known = np.array([a is not None and b is not None for a, b in zip(
         pairs.column('avoidance', 'resolvable_los'), pairs.column('baseline', 'resolvable_los'))])
     judged = pairs.subset(known)
-    n = len(judged)
-    entry = {'encounters': n}
-    for arm in ('avoidance', 'baseline'):
-        count = int(judged.column(arm, 'resolvable_los').astype(bool).sum()) if n else 0
-        entry[f'los_{arm}'] = count
-        entry[f'los_{arm}_rate'] = _rounded(count / n) if n else None
-        entry[f'los_{arm}_ci95'] = [_rounded(v, 5) for v in clopper_pearson(count, n)]
-    ratio, interval = risk_ratio(entry['los_avoidance'], n, entry['los_baseline'], n)
-    entry['risk_ratio'] = _rounded(ratio)
-    entry['risk_ratio_ci95'] = [_rounded(v) for v in interval]
+    entry = {'encounters': len(judged)}
+    _count(entry, judged, 'los', 'resolvable_los')
+    _los_ratio(entry)
     return entry
 
 
