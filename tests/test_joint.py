@@ -453,3 +453,43 @@ def test_joint_through_the_graph_equals_the_engine(tmp_path, graph_env):
     assert summary['separation_kept'] and summary['activations']
     assert comparable(summary) == comparable(engine_summary('four_aircraft',
                                                             strategy='joint'))
+
+
+def test_the_liar_check_finds_its_declaration_by_bisection_or_scan_alike():
+    """The declaration of liar_check_age_s ago: bisection over ordered stamps, else a scan.
+
+    Every limit from before the oldest to after the newest, on a history with repeated stamps
+    and commitments announced here and there; and a sender whose stamps went back is scanned.
+    """
+    from collections import deque
+    engine = Engine(load_scenario(scenarios_dir() / 'head_on.yaml', config_dir()), config_dir(),
+                    strategy='joint')
+    agent = engine.agent_list[0]
+    current = np.zeros((50, 3))
+
+    def message(sequence, stamp):
+        return TrajectoryMessage('B', sequence, stamp, (), np.zeros((0, 50, 3)), '', '', 10.4,
+                                 np.zeros(3), np.zeros(3), current=current)
+    stamps = [0.0, 0.1, 0.2, 0.2, 0.3, 0.5, 0.6, 0.6, 0.9, 1.0, 1.3, 1.4]
+    said = deque(((message(k, t), k % 3 == 0) for k, t in enumerate(stamps)), maxlen=30)
+    age = agent.parameters.liar_check_age_s
+    for now in np.arange(age - 0.2, age + 1.6, 0.05):
+        bisected = agent._declaration(said, now, True)
+        scanned = agent._declaration(said, now, False)
+        assert (bisected is None) == (scanned is None)
+        if bisected is not None:
+            assert bisected[0] is scanned[0]
+            assert all(a is b for a, b in zip(bisected[1], scanned[1]))
+    quiet = deque(((m, False) for m, _ in said), maxlen=30)  # no commitment announced
+    assert agent._declaration(quiet, age + 0.25, True)[0].sequence == 3  # the last at 0.2 s
+    assert agent._declaration(deque(), age, True) is None
+    # observe marks a sender whose stamp went back; its history is scanned from then on
+    from fwca_core.tick import Picture
+    picture = Picture(0, 6.0, ['A', 'B'], np.zeros((2, 3)), np.zeros((2, 3)),
+                      np.array([True, True]), np.full(2, 10.4))
+    agent.belief.messages = {'B': message(1, 5.0)}
+    agent.observe(6.0, picture, [0, 1])
+    assert 'B' not in agent.said_out_of_order
+    agent.belief.messages = {'B': message(2, 4.0)}
+    agent.observe(6.1, picture, [0, 1])
+    assert 'B' in agent.said_out_of_order and len(agent.said['B']) == 2

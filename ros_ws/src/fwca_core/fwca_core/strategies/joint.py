@@ -29,6 +29,7 @@ Beyond the paper (docs/algorithm.md, "The joint strategy", has the reasons):
   is checked against what that member then commits (`agreement_checks`, `disagreements`).
 """
 
+from bisect import bisect_right
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -270,6 +271,11 @@ def encode_intent(version: int, commit_time: float | None) -> bytes:
     return _INTENT.pack(version, math.nan if commit_time is None else commit_time)
 
 
+def _stamp_of(said_entry):
+    """Return the stamp, s, of a (message, announced) entry of the liar check's history."""
+    return said_entry[0].stamp
+
+
 def decode_intent(message: TrajectoryMessage) -> tuple[int, float | None] | None:
     """Return (commit version, commit time or None) of a joint/1 message, or None."""
     return _decoded_intent(message.intent_format, message.intent)
@@ -406,6 +412,8 @@ class JointAgent:
         # id -> its last SAID_KEPT messages, each with whether it announced a new commitment
         # (its active maneuver or intent differs from the message before it)
         self.said: dict[str, deque] = {}
+        # senders whose stamps went back once (a restarted clock): their history is scanned
+        self.said_out_of_order: set[str] = set()
         self.liars_caught = 0
         # A track is a noisy report of a flight that started from its sender's own noisy
         # estimate: what both errors can explain is not a lie (their 99.9 % 3D bound).
@@ -477,9 +485,11 @@ class JointAgent:
             latest = self.belief.messages.get(other)
             if latest is not None and (not said or said[-1][0].sequence != latest.sequence):
                 before = said[-1][0] if said else None
+                if before is not None and latest.stamp < before.stamp:
+                    self.said_out_of_order.add(other)
                 said.append((latest, before is not None and (
                     latest.active != before.active or latest.intent != before.intent)))
-            checked = self._declaration(said, now)
+            checked = self._declaration(said, now, other not in self.said_out_of_order)
             if checked is None:
                 continue
             message, declared = checked
@@ -494,7 +504,7 @@ class JointAgent:
                                                self.algorithm.ud_b)
             self._judge(now, other, outside > self.liar_tolerance_m, outside)
 
-    def _declaration(self, said, now):
+    def _declaration(self, said, now, in_order=True):
         """Return (message, its trajectories) to check a sender's track against now, or None.
 
         said: the sender's last (message, whether it announced a new commitment), oldest first.
@@ -509,13 +519,18 @@ class JointAgent:
         """
         p = self.parameters
         limit = now - p.liar_check_age_s + 1e-9
-        old = len(said)
-        for message, _ in reversed(said):
-            old -= 1
-            if message.stamp <= limit:
-                break
+        if in_order:  # stamps never decrease: the last at or before the limit, by bisection
+            old = bisect_right(said, limit, key=_stamp_of) - 1
+            if old < 0:
+                return None
         else:
-            return None
+            old = len(said)
+            for message, _ in reversed(said):
+                old -= 1
+                if message.stamp <= limit:
+                    break
+            else:
+                return None
         entries = list(islice(said, old, None))
         reference = entries[0][0]
         if reference.current is None:
