@@ -90,8 +90,9 @@ def prediction_substeps(params: Floats, step: float) -> int:
     The smallest count whose flights stay within PREDICTION_TOLERANCE_M of a MAX_SUBSTEPS
     integration, for a hold and TEST_MANEUVERS flown for 50 samples from level trim at sea level
     (the densest air, so the fastest modes) at TEST_SPEED_FRACTION of its maximum speed. RK4 at
-    one step per 0.1 s sample holds the paper's UAV to 7 cm; a small airframe's roll and pitch
-    modes are too fast for it (the Aerosonde's fastest is about 220 1/s: 0.1 s steps diverge).
+    one step per 0.1 s sample holds the paper's UAV to 13 cm there; a small airframe's roll and
+    pitch modes are too fast for it (the Aerosonde's fastest is about 220 1/s: 0.1 s steps
+    diverge, and it takes 7).
     Calm air (the wind and gust entries do not change how fast the modes are); remembered per
     airframe.
     """
