@@ -104,7 +104,8 @@ def prediction_substeps(params: Floats, step: float) -> int:
 
 @lru_cache(maxsize=64)
 def _substeps(calm_params: bytes, step: float) -> int:
-    params = np.frombuffer(calm_params, dtype=np.float64)
+    # a writable copy: numba compiles a read-only array (frombuffer's) as another signature
+    params = np.frombuffer(calm_params, dtype=np.float64).copy()
     speed = TEST_SPEED_FRACTION * float(params[P_MAX_SPEED])
     level, hold = trim(params, [0.0, 0.0, 0.0], 0.0, speed)
     starts, rows = [level], [hold]
