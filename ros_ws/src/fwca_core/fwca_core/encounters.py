@@ -83,6 +83,11 @@ class EncounterModel:
                 MAX_SPEED_FRACTION * airframe.max_speed)
 
 
+def overtaken_count(count: int) -> int:
+    """Return how many of an overtake's `count` aircraft form the slow (overtaken) group."""
+    return count - count // 2
+
+
 def fastest_airframe(model: EncounterModel) -> str:
     """Return the airframe type of the model's mix with the highest maximum speed (overtakers)."""
     return max(sorted(model.airframes), key=lambda t: model.envelopes[t].max_speed)
@@ -323,7 +328,7 @@ class _Builder:
 
     def overtake(self):
         altitude = self.uniform(*self.model.altitude)
-        slow = self.count - self.count // 2
+        slow = overtaken_count(self.count)
         heading = self.uniform(0.0, 360.0)
         t_c = self.conflict_time()
         spacing = self.uniform(*FORMATION_SPACING) * self.safe
@@ -435,7 +440,7 @@ def encounter_document(model: EncounterModel, seed: int, k: int, datalink: Mappi
         types = [types[0]] * count
     elif family == 'overtake':
         # each group one airframe; the overtakers the mix's fastest, so that they can overtake
-        slow = count - count // 2
+        slow = overtaken_count(count)
         types = [types[0]] * slow + [fastest_airframe(model)] * (count - slow)
     cooperative = [bool(attributes.uniform() >= model.noncooperative_share)
                    for _ in range(count)]
