@@ -428,7 +428,7 @@ rclpy.init()
 node = rclpy.create_node('junk_publisher')
 qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 publisher = node.create_publisher(DatalinkMessage, '/datalink', qos)
-state = {'now': 0}
+state = {'now': 0, 'floods': 0}
 heard = collections.deque(maxlen=50)
 
 
@@ -463,7 +463,11 @@ def flood():
     publisher.publish(junk('Z', 1, now))  # unknown sender
     publisher.publish(junk('A', 10 ** 6, now, fill=float('nan')))  # malformed
     publisher.publish(junk('B', 10 ** 6 + 1, now + 500))  # future
-    publisher.publish(junk('A', 10 ** 6 + 2, now)[:60] + bytes(70_000))  # oversized
+    if state['floods'] % 10 == 0:
+        # oversized, once a second: 70 kB every flood fills the loopback socket buffers and
+        # delays real messages until the transport counts them lost, a test of DDS, not of us
+        publisher.publish(junk('A', 10 ** 6 + 2, now)[:60] + bytes(70_000))
+    state['floods'] += 1
     publisher.publish(junk('A', 10 ** 6 + 3, now)[:20])  # truncated
     # A replay of a real message half a second old: its original and the sender's next ones
     # have arrived, so it can only be a duplicate or out of order, never overtake them.
@@ -504,7 +508,8 @@ def test_bad_datalink_messages_are_dropped_counted_and_change_nothing(tmp_path, 
     clean = engine_summary('head_on')
     assert summary['pairs'] == clean['pairs']
     assert summary['activations'] == clean['activations']
-    assert summary['datalink']['delivered'] == clean['datalink']['delivered']
+    assert summary['datalink']['delivered'] == clean['datalink']['delivered'], (
+        summary['datalink'], summary.get('transport'))
     reasons = summary['datalink']['dropped_by_reason']
     for reason in ('unknown_sender', 'malformed', 'future', 'oversized'):
         assert reasons[reason] > 0, (reason, reasons)
