@@ -7,12 +7,12 @@ cones:
     a: 0.425
     b: 1.19
   light:
-    a: 1.0052
-    b: 1.8081
+    a: 0.8836
+    b: 1.19
   moderate:
-    a: 1.5291
-    b: 2.7676
+    a: 1.4957
+    b: 1.19
   severe:
-    a: 5.4418
-    b: 4.2894
+    a: 3.2971
+    b: 1.938
 measured: tools/calibrate_cones --samples-per-sky 960 --quantile 0.99 --seed 1

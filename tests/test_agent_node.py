@@ -100,6 +100,7 @@ def test_own_state_without_the_onboard_arrays_is_ignored(node):
     node._on_state(plain)
     assert node.own_states == {}
     onboard = AircraftState(id='A', tick=10, dynamics_state=[0.0] * dyn.STATE_SIZE,
-                            command=[0.0] * dyn.COMMAND_SIZE, plan=[0.0] * dyn.COMMAND_SIZE)
+                            command=[0.0] * dyn.COMMAND_SIZE, plan=[0.0] * dyn.COMMAND_SIZE,
+                            gust=[0.0] * 3)
     node._on_state(onboard)
     assert list(node.own_states) == [10]

@@ -67,19 +67,22 @@ def test_aircraft_state_round_trips_through_rclpy():
     assert [getattr(msg, n) for n in names] == scalars
     assert msg.mode == 1 and msg.maneuver == 'roll_pull_+90'
     assert msg.tick == 0 and len(msg.dynamics_state) == len(msg.command) == len(msg.plan) == 0
+    assert len(msg.gust) == 0
 
 
 @pytest.mark.parametrize('maneuver', ['', 'ab', 'abcdefg'])  # every alignment after the string
 def test_aircraft_state_carries_the_onboard_arrays(maneuver):
-    """At an instant agents have work: tick, dynamics state, command and plan rows."""
+    """At an instant agents have work: tick, dynamics state, command and plan rows, gust."""
     from fwca_msgs.msg import AircraftState
     state, command, plan = [0.25 * k for k in range(17)], [-1.0, 2.5], [3.0, 4.0, 5.5]
+    gust = [0.5, -1.25, 2.0]
     data = encode_aircraft_state(0.3, 'A', (1, 2, 3), (4, 5, 6), (0, 0, 0, 1), (7, 8, 9),
-                                 [0.0] * 13, 0, maneuver, tick=30, onboard=(state, command, plan))
+                                 [0.0] * 13, 0, maneuver, tick=30,
+                                 onboard=(state, command, plan, gust))
     msg = rclpy_serialization.deserialize_message(data, AircraftState)
     assert msg.maneuver == maneuver and msg.tick == 30
     assert list(msg.dynamics_state) == state
-    assert list(msg.command) == command and list(msg.plan) == plan
+    assert list(msg.command) == command and list(msg.plan) == plan and list(msg.gust) == gust
 
 
 def test_string_round_trips_through_rclpy():

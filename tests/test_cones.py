@@ -6,11 +6,14 @@ import numpy as np
 import pytest
 import yaml
 
+from fwca_core import dynamics as dyn
+from fwca_core.airframe import available_airframes, P_GUST_U, P_GUST_W
 from fwca_core.algorithm_config import load_algorithm_config
 from fwca_core.cones import (
     cone_table,
     CONES_FILE,
     coverage,
+    covering,
     fit_cone,
     level_in_force,
     load_cones,
@@ -22,8 +25,11 @@ from fwca_core.cones import (
 )
 from fwca_core.engine import Engine
 from fwca_core.errors import ConfigError
+from fwca_core.flight import AutopilotCommand
 from fwca_core.paths import config_dir, scenarios_dir
+from fwca_core.prediction import in_measured_air, maneuver_request
 from fwca_core.scenario import load_scenario, scenario_from_dict
+from fwca_core.world import World
 
 ALGORITHM = load_algorithm_config(config_dir() / 'algorithm.yaml')
 TIMES = prediction_times(ALGORITHM)
@@ -67,16 +73,58 @@ def test_calm_air_predicts_the_flight_and_rougher_air_strays_further():
     assert np.median(offset[:, 0]) > 3.0
 
 
+def test_maintain_is_predicted_with_the_load_factor_it_will_hold_in_a_gust():
+    """'maintain' holds the load factor of the moment, which a gust changes.
+
+    Predicted in the gust the air data read, its row asks for the load factor the world then
+    holds (to 1e-9 g); predicted in still air, for another one. In calm air nothing changes.
+    """
+    world = World(in_sky('moderate'), config_dir(), ALGORITHM.integration_step_s)
+    world.advance(round(3.0 / world.step_size))
+    maintain = next(style for style in ALGORITHM.maneuvers if style.load_factor is None)
+    gust = world.params[0, P_GUST_U:P_GUST_W + 1].copy()
+    state, nominal = world.states[0].copy(), world.nominal_params[0]
+
+    def predicted(params):
+        request = maneuver_request(state, params, world.commands[0], maintain,
+                                   world.cruise_speed[0])
+        return request.command[dyn.C_LOAD_FACTOR]
+    world.apply_command(world.ids[0], AutopilotCommand(
+        mode='maneuver', bank_increment=0.0, load_factor=None, maneuver=maintain.id))
+    held = world.commands[0, dyn.C_LOAD_FACTOR]
+    assert np.abs(gust).max() > 0.5  # premise: a gust blows
+    assert predicted(in_measured_air(nominal, gust)) == pytest.approx(held, abs=1e-9)
+    assert abs(predicted(nominal) - held) > 0.02
+    assert in_measured_air(nominal, np.zeros(3)) is nominal
+
+
+def test_the_prediction_in_the_gust_read_strays_less_in_turbulence():
+    """Light turbulence, both airframes: the 99 % error at 5 s without the gust read and with it.
+
+    Flown twice over the same samples; held over the horizon, the gust makes 'maintain' right
+    and the other styles no worse, so the whole quantile falls.
+    """
+    for airframe in available_airframes(config_dir()):
+        kept = measure_errors(Sky('light'), ALGORITHM, config_dir(), count=8, windows=9,
+                              airframe=airframe)
+        with pytest.MonkeyPatch.context() as patch:
+            patch.setattr('fwca_core.cones.in_measured_air', lambda params, gust: params)
+            still = measure_errors(Sky('light'), ALGORITHM, config_dir(), count=8, windows=9,
+                                   airframe=airframe)
+        assert np.quantile(kept[:, -1], 0.99) < 0.8 * np.quantile(still[:, -1], 0.99), airframe
+
+
 def test_the_shipped_cones_are_what_their_command_measures():
     """config/cones.yaml is tools/calibrate_cones' output for its recorded options."""
     shipped = yaml.safe_load((config_dir() / CONES_FILE).read_text())
     options = shipped['measured'].split()
     samples = int(options[options.index('--samples-per-sky') + 1])
     seed = int(options[options.index('--seed') + 1])
-    fitted = {level: fit_cone(measure_errors(Sky(level), ALGORITHM, config_dir(), count=16,
-                                             windows=samples // 16, seed=seed),
-                              TIMES, shipped['quantile'])
-              for level in SKIES}
+    fitted = {level: covering(
+        fit_cone(measure_errors(Sky(level), ALGORITHM, config_dir(), count=16,
+                                windows=samples // 16, seed=seed, airframe=airframe),
+                 TIMES, shipped['quantile'])
+        for airframe in available_airframes(config_dir())) for level in SKIES}
     table = cone_table(ALGORITHM, fitted, shipped['quantile'])
     assert table['cones'] == shipped['cones']
     # calm air keeps the paper's cone, so calm flights are unchanged; rougher is never narrower

@@ -56,3 +56,6 @@ float64[] dynamics_state
 # the autopilot command row being flown and the plan's hold row (dynamics C_*), COMMAND_SIZE each
 float64[] command
 float64[] plan
+# the gust its air data read: the turbulence's air velocity in body axes (FRD, dynamics P_GUST_*),
+# m/s, 3 values (0 in calm air)
+float64[] gust

@@ -24,7 +24,7 @@ from .algorithm_config import masd
 from .belief import Belief, TrajectoryMessage
 from .evaluation import Choice, choose
 from .generation import generate
-from .prediction import keep_predictions, requests_for
+from .prediction import in_measured_air, keep_predictions, requests_for
 
 if TYPE_CHECKING:
     from .algorithm_config import AlgorithmConfig
@@ -135,9 +135,14 @@ class Agent:
         return self.candidates
 
     def prediction_requests(self, state: NDArray[np.float64], command_now: NDArray[np.float64],
-                            plan_row: NDArray[np.float64]) -> 'list[PredictionRequest]':
-        """Return what to predict now from the dynamics state (prediction.requests_for)."""
-        return requests_for(self.candidates, self.active, self.styles, state, self.params,
+                            plan_row: NDArray[np.float64],
+                            gust: NDArray[np.float64] | None = None) -> 'list[PredictionRequest]':
+        """Return what to predict now from the dynamics state (prediction.requests_for).
+
+        :param gust: m/s body FRD, the gust the air data read (OwnState.gust); None: calm
+        """
+        params = self.params if gust is None else in_measured_air(self.params, gust)
+        return requests_for(self.candidates, self.active, self.styles, state, params,
                             command_now, plan_row, self.cruise_speed)
 
     def set_predictions(self, time: float, positions: NDArray[np.float64]) -> None:

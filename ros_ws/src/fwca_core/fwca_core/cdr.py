@@ -81,13 +81,13 @@ def encode_aircraft_state(stamp_s: float, aircraft_id: str, position: Vector,
                           velocity: Vector, orientation_xyzw: Vector,
                           angular_velocity: Vector, scalars: Sequence[float], mode: str,
                           maneuver: str, tick: int = 0,
-                          onboard: tuple[Vector, Vector, Vector] | None = None
+                          onboard: tuple[Vector, Vector, Vector, Vector] | None = None
                           ) -> bytes:
     """Return the CDR bytes of a fwca_msgs/msg/AircraftState.
 
     :param scalars: the 13 float64 fields from airspeed to thrust, in the message's order
-    :param onboard: (dynamics state, command row, plan row) at an instant agents have work
-        (with its `tick`), or None: empty arrays
+    :param onboard: (dynamics state, command row, plan row, gust) at an instant agents have
+        work (with its `tick`), or None: empty arrays
     """
     buffer = _Buffer()
     buffer.pack('<iI', *split_stamp(stamp_s))
@@ -98,7 +98,7 @@ def encode_aircraft_state(stamp_s: float, aircraft_id: str, position: Vector,
     buffer.pack('<B', mode)
     buffer.string(maneuver)
     buffer.pack('<Q', tick)
-    for values in onboard if onboard is not None else ((), (), ()):
+    for values in onboard if onboard is not None else ((), (), (), ()):
         buffer.pack('<I', len(values))
         if len(values):
             buffer.pack(f'<{len(values)}d', *values)

@@ -1,7 +1,8 @@
 """Cones that are earned: how far the true flight strays from the predicted one, per sky.
 
-An agent predicts its maneuvers with its nominal airframe in the steady wind, from its own
-navigation estimate (prediction.py); the world flies the true airframe through the turbulence.
+An agent predicts its maneuvers with its nominal airframe in the steady wind and the gust its
+air data read, from its own navigation estimate (prediction.py); the world flies the true
+airframe through the turbulence.
 `measure_errors` flies sample maneuvers of every style from many states through a world with the
 disturbances of one level and returns the distance between each true position and its
 prediction at every dt of the horizon. `coverage` is the share of those inside a cone UD(dt) =
@@ -21,15 +22,18 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import nnls
 
+from .airframe import P_GUST_U, P_GUST_W
 from .errors import ConfigError
 from .flight import AutopilotCommand
-from .prediction import maneuver_request, predict, uncertainty_radius
+from .prediction import in_measured_air, maneuver_request, predict, uncertainty_radius
 from .strict_yaml import Checker, read_yaml
 from .surveillance import axis_noise, navigated, NAVIGATION_NOISE_STREAMS
 from .tick import OwnState
 from .wind import dryden_parameters, LEVELS, TurbulenceConfig
 
 if TYPE_CHECKING:
+    from collections.abc import Iterable
+
     from .algorithm_config import AlgorithmConfig
     from .scenario import Scenario
 
@@ -38,6 +42,8 @@ CALM = 'none'
 SKIES = (CALM,) + LEVELS  # the turbulence levels a cone is measured for
 SETTLE_S = 3.0  # s of hold between two sample maneuvers: back near trim
 SPACING_M = 20_000.0  # m between the sample aircraft: nothing but the air acts on them
+SAMPLE_ALTITUDE_M = 3000.0  # m: the middle of the campaigns' altitude band
+PAPER_AIRFRAME = 'paper_uav'
 
 
 @dataclass(frozen=True)
@@ -64,14 +70,25 @@ class Sky:
 
 
 def sample_scenario(sky: Sky, count: int, seed: int, duration: float,
-                    config_dir: str | Path) -> 'Scenario':
-    """Return the scenario of one measurement: `count` aircraft far apart in the sky's air."""
+                    config_dir: str | Path, airframe: str = PAPER_AIRFRAME) -> 'Scenario':
+    """Return the scenario of one measurement: `count` aircraft far apart in the sky's air.
+
+    They fly at SAMPLE_ALTITUDE_M, at airspeeds drawn from the band the campaigns draw for
+    the airframe (encounters.EncounterModel.speed_range).
+    """
+    from .airframe import airframe_path, load_airframe
+    from .encounters import MAX_SPEED_FRACTION, STALL_MARGIN
     from .scenario import scenario_from_dict
+    envelope = load_airframe(airframe_path(config_dir, airframe))
+    slowest = STALL_MARGIN * envelope.stall_speed(SAMPLE_ALTITUDE_M)
+    fastest = MAX_SPEED_FRACTION * envelope.max_speed
     rng = np.random.default_rng(seed)
     aircraft = []
     for i in range(count):
-        entry = {'id': f'S{i}', 'position': [SPACING_M * i, 0.0, 3000.0],
-                 'heading': float(rng.uniform(0.0, 360.0)), 'speed': float(rng.uniform(70, 90))}
+        entry = {'id': f'S{i}', 'type': airframe, 'position': [SPACING_M * i, 0.0,
+                                                                SAMPLE_ALTITUDE_M],
+                 'heading': float(rng.uniform(0.0, 360.0)),
+                 'speed': float(rng.uniform(slowest, fastest))}
         if sky.mismatch:
             entry['mismatch'] = {key: float(rng.uniform(-sky.mismatch, sky.mismatch))
                                  for key in ('mass', 'thrust', 'drag', 'lift')}
@@ -84,12 +101,14 @@ def sample_scenario(sky: Sky, count: int, seed: int, duration: float,
 
 
 def measure_errors(sky: Sky, algorithm: 'AlgorithmConfig', config_dir: str | Path,
-                   count: int = 9, windows: int = 12, seed: int = 1) -> NDArray[np.float64]:
+                   count: int = 9, windows: int = 12, seed: int = 1,
+                   airframe: str = PAPER_AIRFRAME) -> NDArray[np.float64]:
     """Return the (samples, points) distances, m, of true positions from their predictions.
 
-    Every aircraft flies `windows` sample maneuvers, each style of the pool in turn, from
-    wherever the previous one and SETTLE_S of hold left it; each is predicted as an agent
-    would (nominal airframe, its navigation estimate) and compared over the whole horizon.
+    Every aircraft (of type `airframe`) flies `windows` sample maneuvers, each style of the
+    pool in turn, from wherever the previous one and SETTLE_S of hold left it; each is
+    predicted as an agent would (nominal airframe, its navigation estimate, the gust its air
+    data read) and compared over the whole horizon.
     """
     from .world import World
     horizon, points = algorithm.prediction_horizon_s, algorithm.prediction_points
@@ -97,7 +116,7 @@ def measure_errors(sky: Sky, algorithm: 'AlgorithmConfig', config_dir: str | Pat
     per_point = round(horizon / points / step)
     settle = round(SETTLE_S / step)
     duration = windows * (horizon + SETTLE_S) + SETTLE_S
-    scenario = sample_scenario(sky, count, seed, duration, config_dir)
+    scenario = sample_scenario(sky, count, seed, duration, config_dir, airframe)
     world = World(scenario, config_dir, step, seed=seed)
     styles = algorithm.maneuvers
     errors = []
@@ -110,10 +129,11 @@ def measure_errors(sky: Sky, algorithm: 'AlgorithmConfig', config_dir: str | Pat
         for i in range(len(world.ids)):
             style = styles[(window + i) % len(styles)]
             own = OwnState(i, world.states[i].copy(), world.commands[i], world.plans[i],
-                           np.zeros(3), np.zeros(3))
+                           np.zeros(3), np.zeros(3), world.params[i, P_GUST_U:P_GUST_W + 1])
             if sky.navigation_noise:
                 own = navigated(own, offsets[i])
-            requests.append(maneuver_request(own.state, world.nominal_params[i],
+            requests.append(maneuver_request(own.state,
+                                             in_measured_air(world.nominal_params[i], own.gust),
                                              world.commands[i], style, world.cruise_speed[i]))
             commands.append(AutopilotCommand(
                 mode='maneuver', bank_increment=style.bank_increment_rad,
@@ -156,6 +176,12 @@ def fit_cone(errors: NDArray[np.float64], times: NDArray[np.float64],
     positive = radius > 0.0
     scale = max(1.0, float(np.max(target[positive] / radius[positive])))
     return float(a * scale), float(b * scale)
+
+
+def covering(fits: 'Iterable[tuple[float, float]]') -> tuple[float, float]:
+    """Return the least cone (a, b) of the form a dt^2 + b dt holding every one of `fits`."""
+    fits = list(fits)
+    return max(a for a, _ in fits), max(b for _, b in fits)
 
 
 @dataclass(frozen=True)

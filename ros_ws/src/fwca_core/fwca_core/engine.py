@@ -25,7 +25,7 @@ from typing import Any, Callable, TYPE_CHECKING
 import numpy as np
 
 from . import dynamics as dyn
-from .airframe import P_WING_SPAN
+from .airframe import P_GUST_U, P_GUST_W, P_WING_SPAN
 from .algorithm_config import load_algorithm_config, with_scenario_surveillance
 from .cones import with_calibrated_cones
 from .datalink import channel_config_for, DatalinkChannel
@@ -148,8 +148,9 @@ class Engine:
         picture = Picture(tick, self.schedule.time(tick), self.ids, position,
                           velocity, self.cooperative, self.spans)
         world = self.world
+        gusts = world.params[:, P_GUST_U:P_GUST_W + 1]
         own = [OwnState(i, world.states[i], world.commands[i], world.plans[i],
-                        position[i], velocity[i]) for i in self.agent_index]
+                        position[i], velocity[i], gusts[i]) for i in self.agent_index]
         return picture, own
 
     def command(self, aircraft_id: str, command: 'AutopilotCommand') -> None:

@@ -7,6 +7,8 @@ UD(dt) = a dt^2 + b dt (eq. 11). Every requested trajectory of every aircraft go
 compiled call (`dynamics.fly_positions`), in RK4 steps of the sample interval or, for an
 airframe too fast for that, of a whole fraction of it (`prediction_substeps`): the positions stay
 within PREDICTION_TOLERANCE_M of a fine integration over the horizon (docs/algorithm.md).
+An aircraft predicts in the steady wind it knows and the gust its air data read now, held over
+the horizon (`in_measured_air`; docs/physics.md, "Cones that are earned").
 """
 
 from collections.abc import Iterable, Mapping, Sequence
@@ -41,6 +43,23 @@ def uncertainty_radius(dt: float | Floats, a: float, b: float) -> float | Floats
     tools/fwca deletes fwca_core/__pycache__/*.nbi; without it, delete them by hand).
     """
     return a * dt * dt + b * dt
+
+
+def in_measured_air(params: NDArray[np.float64],
+                    gust: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Return an aircraft's parameter row in the gust (m/s, body FRD) its air data read now.
+
+    The gust is held in body axes over the horizon: the turbulence's correlation times (its
+    length scales over the airspeed) are longer than the horizon. Without it a prediction
+    starts in other air than the aircraft flies in, and 'maintain', which takes the load factor
+    of the moment, holds another one (in light turbulence half a g for the Aerosonde). In calm
+    air (gust zero) the row itself is returned.
+    """
+    if not np.any(gust):
+        return params
+    out = params.copy()
+    out[dyn.P_GUST_U:dyn.P_GUST_W + 1] = gust
+    return out
 
 
 @dataclass(frozen=True)

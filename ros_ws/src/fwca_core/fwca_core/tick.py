@@ -16,7 +16,7 @@ A Picture holds no aircraft's autopilot internals: each agent reads those of its
 only (OwnState), as an onboard computer would.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol, TYPE_CHECKING
 
 import numpy as np
@@ -51,7 +51,8 @@ class OwnState:
     index: its row in the Picture; state (STATE_SIZE,): its dynamics state (fwca_core.dynamics
     X_*, including the autopilot's integrator states); command, plan (COMMAND_SIZE,): the
     autopilot command row it flies and its plan's hold row; position m and velocity m/s ENU:
-    its navigation solution (where it sends from).
+    its navigation solution (where it sends from); gust (3,) m/s: the turbulence its air data
+    read, the air's gust velocity in body axes (FRD, dynamics P_GUST_*), zero in calm air.
     """
 
     index: int
@@ -60,6 +61,7 @@ class OwnState:
     plan: np.ndarray
     position: np.ndarray
     velocity: np.ndarray
+    gust: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 class Transport(Protocol):

@@ -242,9 +242,10 @@ def own_state_of(msg, index, state_size, command_size):
     state = np.asarray(msg.dynamics_state, dtype=np.float64)
     command = np.asarray(msg.command, dtype=np.float64)
     plan = np.asarray(msg.plan, dtype=np.float64)
+    gust = np.asarray(msg.gust, dtype=np.float64)
     if state.shape != (state_size,) or command.shape != (command_size,) or \
-            plan.shape != (command_size,):
+            plan.shape != (command_size,) or gust.shape != (3,):
         raise MalformedMessageError('onboard arrays missing or of the wrong size')
     p, v = msg.position, msg.velocity
     return OwnState(index, state, command, plan, np.array([p.x, p.y, p.z]),
-                    np.array([v.x, v.y, v.z]))
+                    np.array([v.x, v.y, v.z]), gust)

@@ -29,6 +29,7 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from fwca_core import dynamics as dyn
+from fwca_core.airframe import P_GUST_U, P_GUST_W
 from fwca_core.algorithm_config import load_algorithm_config
 from fwca_core.cdr import encode_aircraft_state, encode_odometry
 from fwca_core.flight import flu_from_frd
@@ -209,7 +210,7 @@ class WorldNode(Node):
         """Publish the AircraftState of the given aircraft (rows of the world's arrays).
 
         At an instant agents have work, the agents' own ones carry their onboard arrays
-        (dynamics state, command, plan).
+        (dynamics state, command, plan, the gust the air data read).
         """
         world = self.world
         tick = world.steps_taken
@@ -217,7 +218,8 @@ class WorldNode(Node):
         outputs = truth.outputs[:, STATE_FIELDS]
         for i in rows:
             onboard = (world.states[i].tolist(), world.commands[i].tolist(),
-                       world.plans[i].tolist()) if work and i in self.agent_row_set else None
+                       world.plans[i].tolist(), world.params[i, P_GUST_U:P_GUST_W + 1].tolist()
+                       ) if work and i in self.agent_row_set else None
             self.state_pubs[i].publish(encode_aircraft_state(
                 truth.time, world.ids[i], truth.position[i], truth.velocity[i],
                 truth.orientation[i], truth.angular_velocity[i], outputs[i],

@@ -56,6 +56,7 @@ from ..generation import MIN_DIVE_ALTITUDE, velocity_frame
 from ..parameters import parameter
 from ..prediction import (
     CONTINUE,
+    in_measured_air,
     keep_predictions,
     maneuver_request,
     predict_with_lead,
@@ -587,7 +588,7 @@ class JointAgent:
         the present row reaches at the next activation instant: a decision taken on this
         message commits then, so the options are what would then be flown.
         """
-        state, params, plan = own.state, self.params, own.plan
+        state, params, plan = own.state, in_measured_air(self.params, own.gust), own.plan
         styles = self.styles
         if self.commanded_now:
             present = recovery_request(state, params, plan) if not self.active else \

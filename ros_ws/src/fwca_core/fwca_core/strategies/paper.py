@@ -58,7 +58,7 @@ class PaperStrategy(Strategy):
             requests: list = []
             counts: list = []
             for agent, own in zip(agents, own_states):
-                mine = agent.prediction_requests(own.state, own.command, own.plan) \
+                mine = agent.prediction_requests(own.state, own.command, own.plan, own.gust) \
                     if agent.candidates else []
                 requests += mine
                 counts.append(len(mine))
