@@ -483,6 +483,13 @@ def test_the_liar_check_finds_its_declaration_by_bisection_or_scan_alike():
     quiet = deque(((m, False) for m, _ in said), maxlen=30)  # no commitment announced
     assert agent._declaration(quiet, age + 0.25, True)[0].sequence == 3  # the last at 0.2 s
     assert agent._declaration(deque(), age, True) is None
+    # A sender heard last more than a horizon ago (out of datalink range, still in surveillance
+    # range): its declaration ends before now, so it is not checked (it was checked against its
+    # last point, and two honest aircraft leaving each other's datalink range were caught).
+    horizon = agent.algorithm.prediction_horizon_s
+    for announced in (quiet, said):
+        assert agent._declaration(announced, 1.4 + horizon, True) is not None
+        assert agent._declaration(announced, 1.4 + horizon + 0.05, True) is None
     # observe marks a sender whose stamp went back; its history is scanned from then on
     from fwca_core.tick import Picture
     picture = Picture(0, 6.0, ['A', 'B'], np.zeros((2, 3)), np.zeros((2, 3)),

@@ -516,7 +516,9 @@ class JointAgent:
         announced more than `liar_excused_changes` commitments since the old declaration is
         held to that declaration's options (the nearest counts: with the lead, each is what a
         commitment flies): announcing a new commitment at every message no longer hides a
-        flight that none of them declared.
+        flight that none of them declared. A declaration older than the prediction horizon
+        (a sender out of datalink range, still in surveillance range) reaches no further than
+        its last point: nothing is checked then.
         """
         p = self.parameters
         limit = now - p.liar_check_age_s + 1e-9
@@ -538,12 +540,17 @@ class JointAgent:
             return None
         changes = [message for message, announced in entries[1:] if announced]
         if len(changes) > p.liar_excused_changes:
-            return reference, [reference.current, *reference.positions] + \
+            declared = [reference.current, *reference.positions] + \
                 ([] if reference.recovery is None else [reference.recovery])
-        for change in changes:
-            if change.stamp <= now - p.liar_change_age_s + 1e-9 and change.current is not None:
-                reference = change
-        return reference, [reference.current]
+        else:
+            for change in changes:
+                if change.stamp <= now - p.liar_change_age_s + 1e-9 and \
+                        change.current is not None:
+                    reference = change
+            declared = [reference.current]
+        if now - reference.stamp > self.algorithm.prediction_horizon_s + 1e-9:
+            return None
+        return reference, declared
 
     def _judge(self, now, other, outside, distance):
         p = self.parameters
