@@ -77,11 +77,11 @@ def sample_scenario(sky: Sky, count: int, seed: int, duration: float,
     the airframe (encounters.EncounterModel.speed_range).
     """
     from .airframe import airframe_path, load_airframe
-    from .encounters import MAX_SPEED_FRACTION, STALL_MARGIN
+    from .encounters import EncounterModel
     from .scenario import scenario_from_dict
-    envelope = load_airframe(airframe_path(config_dir, airframe))
-    slowest = STALL_MARGIN * envelope.stall_speed(SAMPLE_ALTITUDE_M)
-    fastest = MAX_SPEED_FRACTION * envelope.max_speed
+    envelopes = {airframe: load_airframe(airframe_path(config_dir, airframe))}
+    slowest, fastest = EncounterModel(envelopes=envelopes).speed_range(airframe,
+                                                                       SAMPLE_ALTITUDE_M)
     rng = np.random.default_rng(seed)
     aircraft = []
     for i in range(count):
