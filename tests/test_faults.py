@@ -7,6 +7,7 @@ from mcap.reader import make_reader
 import pytest
 from test_graph import fwca, kill_mid_run, killed_run_stops_cleanly
 
+from fwca_core.paths import scenarios_dir
 from fwca_sim.convert import peek_datalink_epoch
 
 
@@ -99,10 +100,16 @@ def test_others_know_a_restarting_agent_by_surveillance_until_they_hear_it(tmp_p
     """Run --restart-agents, realtime: while C is down the others count it non-cooperative.
 
     Its silence outlasts the maximum message age, so A, B and D take C as non-cooperative
-    (surveillance alone) and as cooperative again once C's new process is heard.
+    (surveillance alone) and as cooperative again once C's new process is heard. The flight is
+    four_aircraft stretched to 20 s: a new agent process takes seconds to start and be
+    discovered on a loaded machine, and in 10 s it was, now and then, never heard again.
     """
+    scenario = (scenarios_dir() / 'four_aircraft.yaml').read_text()
+    longer = tmp_path / 'four_aircraft_20s.yaml'
+    longer.write_text(re.sub(r'(?m)^duration: .*$', 'duration: 20.0', scenario, count=1))
+    assert longer.read_text() != scenario
     code, stderr, _, out = kill_mid_run(tmp_path, graph_env, "id:='C'",
-                                        ('four_aircraft', '--mode', 'realtime',
+                                        (str(longer), '--mode', 'realtime',
                                          '--restart-agents'))
     assert code == 0, stderr
     for agent in 'ABD':
