@@ -10,9 +10,9 @@ cones:
     a: 0.8836
     b: 1.19
   moderate:
-    a: 1.4957
+    a: 1.5049
     b: 1.19
   severe:
-    a: 3.2971
-    b: 1.938
+    a: 3.2832
+    b: 1.772
 measured: tools/calibrate_cones --samples-per-sky 960 --quantile 0.99 --seed 1

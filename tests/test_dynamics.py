@@ -506,6 +506,35 @@ def test_maintain_holds_the_present_load_factor(styles):
     assert np.abs(held.states[:, dyn.X_ROLL_TO_GO]).max() < 1e-3  # rad; measured 1.4e-4
 
 
+def test_the_hold_rolls_back_through_wings_level_from_past_the_knife_edge():
+    """From a bank past 180 deg - max_bank, the hold rolls to its bank through wings level.
+
+    A roll of -118 to -130 deg at 2 g, then a hold with a heading 90 deg to the right: its bank
+    command is +60 deg, so the bank error is 176 to 187 deg. The hold never rolls further over
+    (rolling the short way went over the top from 180 deg on), and the prediction's step
+    (one RK4 step per 0.1 s sample, prediction_substeps of this airframe) flies what the
+    world's 0.01 s steps fly: at 180 deg the short way was a knife edge, and the two steps
+    rolled opposite ways (11.7 m apart after 5 s; the tolerance is 0.5 m, measured 0.06 m).
+    """
+    from fwca_core.prediction import PREDICTION_TOLERANCE_M
+    start = trimmed()[0]
+    for increment_deg in np.arange(-118.0, -130.0, -0.5):
+        rolled = fly(*maneuver(start, increment_deg, 2.0), 2.0)
+        bank = rolled.outputs[-1, dyn.Y_BANK]
+        command = flight.AutopilotCommand(
+            'hold', heading=rolled.outputs[-1, dyn.Y_HEADING] + math.radians(90.0),
+            altitude=PAPER_ALTITUDE)
+        row, state = flight.command_row(command, rolled.states[-1], PRM, speed=PAPER_SPEED)
+        error_deg = math.degrees(row[dyn.C_MAX_BANK] - bank)
+        world = fly(state, row, 5.0)
+        predicted = fly(state, row, 5.0, step=0.1)
+        assert np.degrees(np.abs(world.outputs[:, dyn.Y_BANK])).max() < \
+            math.degrees(abs(bank)) + 1.0, (increment_deg, error_deg)
+        assert world.outputs[-1, dyn.Y_BANK] > 0.0  # it got there, through wings level
+        gap = np.linalg.norm(predicted.position_enu - world.position_enu[::10], axis=1)
+        assert gap.max() <= PREDICTION_TOLERANCE_M, (increment_deg, error_deg)
+
+
 def trimmed_load_factor():
     """Return the body-axis load factor of trimmed level flight at 80 m/s, 3248 m (g)."""
     state, command = trimmed()

@@ -276,7 +276,11 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
         load_margin = HOLD_STALL_MARGIN * prm[P_CL_MAX] * qbar_s / weight
         max_bank = min(u[C_MAX_BANK], math.acos(min(1.0, 1.0 / max(load_margin, 1.0))))
         bank_cmd = _clip(K_HEADING * _wrap_pi(u[C_HEADING] - heading), -max_bank, max_bank)
-        roll_error = _wrap_pi(bank_cmd - bank)
+        # Not wrapped: the way to a bank within +-max_bank is through wings level, never
+        # over the top. Rolling the short way had a knife edge at 180 deg of bank error
+        # (bank beyond 180 - max_bank after a hard maneuver), where which way the aircraft
+        # rolled depended on the integration step.
+        roll_error = bank_cmd - bank
     else:
         gamma_cmd = flight_path
         load_cmd = u[C_LOAD_FACTOR]
