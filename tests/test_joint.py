@@ -1,5 +1,6 @@
 """The `joint` strategy: its formulas, the dense and lossy cases, liars and agreement."""
 
+import dataclasses
 import json
 import math
 
@@ -483,10 +484,24 @@ def test_the_liar_check_finds_its_declaration_by_bisection_or_scan_alike():
     quiet = deque(((m, False) for m, _ in said), maxlen=30)  # no commitment announced
     assert agent._declaration(quiet, age + 0.25, True)[0].sequence == 3  # the last at 0.2 s
     assert agent._declaration(deque(), age, True) is None
+    # A sender silent for longer than the message age since the declaration (now included) was
+    # non-cooperative meanwhile, and what it announced then was not heard: not checked (an
+    # honest recovery, unheard on a 0.5 s, 30 % link, was caught as a lie).
+    max_age = agent.algorithm.message_max_age_s
+    for announced in (quiet, said):
+        assert agent._declaration(announced, 1.4 + max_age, True) is not None
+        assert agent._declaration(announced, 1.4 + max_age + 0.05, True) is None
+    after = [0.2 + max_age + 0.3 * k for k in range(7)]  # heard again, every 0.3 s
+    gap = deque(((message(k, t), False) for k, t in enumerate([0.0, 0.1, *after])), maxlen=30)
+    assert agent._declaration(gap, age + 0.05, True) is None  # silent from 0.1 s to after[0]
+    assert agent._declaration(gap, after[0] + age - 0.05, True) is None  # 0.1 s governs
+    assert agent._declaration(gap, after[0] + age, True)[0].stamp == after[0]  # heard since
     # A sender heard last more than a horizon ago (out of datalink range, still in surveillance
     # range): its declaration ends before now, so it is not checked (it was checked against its
-    # last point, and two honest aircraft leaving each other's datalink range were caught).
+    # last point, and two honest aircraft leaving each other's datalink range were caught). With
+    # the default message age the silence rule says so first; with a longer one, the horizon.
     horizon = agent.algorithm.prediction_horizon_s
+    agent.algorithm = dataclasses.replace(agent.algorithm, message_max_age_s=2.0 * horizon)
     for announced in (quiet, said):
         assert agent._declaration(announced, 1.4 + horizon, True) is not None
         assert agent._declaration(announced, 1.4 + horizon + 0.05, True) is None

@@ -518,7 +518,10 @@ class JointAgent:
         commitment flies): announcing a new commitment at every message no longer hides a
         flight that none of them declared. A declaration older than the prediction horizon
         (a sender out of datalink range, still in surveillance range) reaches no further than
-        its last point: nothing is checked then.
+        its last point: nothing is checked then. Nor is a sender silent for longer than the
+        message age at any moment since the declaration (now included): it was then
+        non-cooperative, flown around on surveillance alone, and what it announced meanwhile
+        was not heard (an honest recovery, unheard on a lossy link, was caught as a lie).
         """
         p = self.parameters
         limit = now - p.liar_check_age_s + 1e-9
@@ -549,6 +552,10 @@ class JointAgent:
                     reference = change
             declared = [reference.current]
         if now - reference.stamp > self.algorithm.prediction_horizon_s + 1e-9:
+            return None
+        heard = sorted(message.stamp for message, _ in entries) + [now]
+        if any(later - earlier > self.algorithm.message_max_age_s + 1e-9
+               for earlier, later in zip(heard, heard[1:])):
             return None
         return reference, declared
 
