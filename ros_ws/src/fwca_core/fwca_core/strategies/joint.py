@@ -553,7 +553,10 @@ class JointAgent:
             declared = [reference.current]
         if now - reference.stamp > self.algorithm.prediction_horizon_s + 1e-9:
             return None
-        heard = sorted(message.stamp for message, _ in entries) + [now]
+        heard = [message.stamp for message, _ in entries]
+        if not in_order:
+            heard.sort()
+        heard.append(now)
         if any(later - earlier > self.algorithm.message_max_age_s + 1e-9
                for earlier, later in zip(heard, heard[1:])):
             return None
