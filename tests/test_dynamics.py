@@ -535,6 +535,64 @@ def test_the_hold_rolls_back_through_wings_level_from_past_the_knife_edge():
         assert gap.max() <= PREDICTION_TOLERANCE_M, (increment_deg, error_deg)
 
 
+@pytest.mark.parametrize('speed', [50.0, 80.0])
+def test_a_pull_with_a_flight_path_limit_climbs_at_the_limit_and_keeps_its_speed(speed):
+    """A 5 g pull with a 30 deg flight-path limit ends in a climb, not the first half of a loop.
+
+    Without the limit (the paper's pool) the same pull from 80 m/s passes the vertical and goes
+    over the top, down to a fifth of its speed. With it the climb stays within 1 deg of the
+    limit and settles there, the load factor falling to what holds it (cos(30 deg) g, less the
+    small part thrust carries), until the airspeed nears the stall speed: the climb limit
+    falls to level flight from CLIMB_SPEED_FULL times the 1 g stall speed to
+    CLIMB_SPEED_FLOOR, so the aircraft never falls below the floor (measured 1.28 and 1.30
+    times from 50 and 80 m/s) and ends in a steady climb (the load factor within 0.3 g).
+    """
+    start = trimmed(speed=speed)[0]
+
+    def pull(limit_deg):
+        command = flight.AutopilotCommand('maneuver', load_factor=5.0,
+                                          flight_path_limit=math.radians(limit_deg))
+        row, state = flight.command_row(command, start, PRM, speed=speed)
+        return fly(state, row, 30.0)
+
+    def stall_ratio(flown):
+        stall_speed = np.sqrt(2.0 * WEIGHT / (air_density(flown.altitude) * AIRFRAME.wing_area
+                                              * AIRFRAME.cl_max))
+        return flown.airspeed / stall_speed
+
+    limited = pull(30.0)
+    climb_deg = np.degrees(flight_path_angle(limited.velocity_enu))
+    assert climb_deg.max() < 31.0  # measured 30.6 deg
+    assert stall_ratio(limited).min() > dyn.CLIMB_SPEED_FLOOR
+    late = slice(limited.at(25.0), None)
+    assert np.ptp(limited.load_factor[late]) < 0.3  # measured 0.01 and 0.24 g
+    assert climb_deg[late].min() > 0.0  # still climbing, at what the thrust sustains
+    if speed == 80.0:
+        # The limit and the 1.5 x floor are far: the climb reaches 30 deg and holds it.
+        held = slice(limited.at(4.0), limited.at(8.0))
+        assert np.abs(climb_deg[held] - 30.0).max() < 1.0
+        unlimited = pull(0.0)
+        assert np.degrees(flight_path_angle(unlimited.velocity_enu)).max() > 85.0
+        assert stall_ratio(unlimited).min() < 0.6
+    # Until the climb nears the limit the pull is the paper's: the same first 0.1 s.
+    unlimited_start = pull(0.0) if speed != 80.0 else unlimited
+    np.testing.assert_array_equal(limited.states[:10], unlimited_start.states[:10])
+
+
+def test_a_push_with_a_flight_path_limit_levels_its_dive_at_the_limit():
+    """The -0.5 g dive with a 30 deg limit ends diving at 30 deg; without one it goes past 65."""
+    start = trimmed()[0]
+    dives = {}
+    for limit_deg in (0.0, 30.0):
+        command = flight.AutopilotCommand('maneuver', load_factor=-0.5,
+                                          flight_path_limit=math.radians(limit_deg))
+        row, state = flight.command_row(command, start, PRM, speed=PAPER_SPEED)
+        dives[limit_deg] = np.degrees(flight_path_angle(fly(state, row, 10.0).velocity_enu))
+    assert dives[0.0].min() < -65.0  # measured -69.8 deg
+    assert dives[30.0].min() > -31.0  # measured -30.0 deg
+    assert abs(dives[30.0][-1] + 30.0) < 0.5
+
+
 def trimmed_load_factor():
     """Return the body-axis load factor of trimmed level flight at 80 m/s, 3248 m (g)."""
     state, command = trimmed()

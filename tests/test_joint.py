@@ -153,22 +153,22 @@ def test_dense_rings_agree_at_every_activation_on_a_perfect_link(encounter):
 def test_a_member_that_switches_after_agreeing_agreed_at_the_activation():
     """A member that commits what was assumed, then switches a tick later, agreed.
 
-    convergence-000211 (13 aircraft), perfect link: J commits the dive the others assumed, then
-    switches for C (priority). The agreement is settled on each member's message stamped at
-    the activation instant, which carries what it committed then (docs/algorithm.md,
-    "Agreement counted").
+    convergence-000247 (11 aircraft), perfect link: G commits the dive the others assumed,
+    then switches to roll_pull_+90 0.2 s later. The agreement is settled on each member's
+    message stamped at the activation instant, which carries what it committed then
+    (docs/algorithm.md, "Agreement counted").
     """
     spec = load_spec(project_root() / 'config' / 'campaigns' / 'link_grid_joint.yaml',
                      config_dir())
     perfect = next(c for c in spec.conditions if c.latency == 0.0 and c.loss == 0.0)
-    scenario = encounter_scenario(spec, spec.unit(find_unit(spec, 'convergence-000211')),
+    scenario = encounter_scenario(spec, spec.unit(find_unit(spec, 'convergence-000247')),
                                   perfect, config_dir())
     engine, result = fly(scenario)
     joint_log = [d for d in result.decisions if d.get('module') == 'joint']
-    activation = next(d for d in joint_log if d['id'] == 'J' and d['action'] == 'activation')
-    switch = next(d for d in joint_log if d['id'] == 'J' and d['action'] == 'switch')
-    assumed = {d['solution']['J'] for d in joint_log
-               if d['action'] == 'activation' and d['t'] == activation['t'] and d['id'] != 'J'}
+    activation = next(d for d in joint_log if d['id'] == 'G' and d['action'] == 'activation')
+    switch = next(d for d in joint_log if d['id'] == 'G' and d['action'] == 'switch')
+    assumed = {d['solution']['G'] for d in joint_log
+               if d['action'] == 'activation' and d['t'] == activation['t'] and d['id'] != 'G'}
     assert assumed == {activation['maneuver']} != {switch['maneuver']}
     assert switch['t'] > activation['t']
     assert sum(agent.agreement_checks for agent in engine.agent_list) > 0

@@ -27,6 +27,9 @@ float64 bank_increment
 float64 load_factor
 # MODE_MANEUVER: true to hold the load factor flown when the command arrives
 bool hold_load_factor
+# MODE_MANEUVER: steepest climb or dive the maneuver may reach, rad (0: no limit, the paper's);
+# the load factor is bounded to what the hold's flight-path law asks for at +-this
+float64 flight_path_limit
 # maneuver style id (e.g. roll_pull_+90), for the record
 string maneuver
 # the epoch of the agent process that sent it (0, one more at each restart); the world drops a

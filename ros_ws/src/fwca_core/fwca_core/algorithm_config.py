@@ -57,12 +57,15 @@ class ManeuverStyle:
     """One maneuver of the pool (paper Table 1).
 
     bank_increment_rad: rad, the change from the current bank angle (right wing down positive);
-    load_factor: g, the commanded normal load, or None to hold the current one (maintain).
+    load_factor: g, the commanded normal load, or None to hold the current one (maintain);
+    flight_path_limit_rad: rad, the steepest climb or dive the maneuver may reach (0: none, the
+    paper's pool; strategies beyond the paper set it).
     """
 
     id: str  # noqa: A003 - the maneuver's stable name, as reported in summary.json
     bank_increment_rad: float
     load_factor: float | None
+    flight_path_limit_rad: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -95,7 +95,8 @@ C_HOLD_CLIMB = 4      # hold: 1 to hold C_FLIGHT_PATH, 0 to hold C_ALTITUDE
 C_LOAD_FACTOR = 5     # maneuver: normal load factor, g
 C_SPEED = 6           # airspeed to hold with the throttle, m/s
 C_MAX_BANK = 7        # hold: largest bank a heading change may use, rad
-COMMAND_SIZE = 8
+C_FLIGHT_PATH_LIMIT = 8  # maneuver: steepest climb or dive it may reach, rad; 0: no limit
+COMMAND_SIZE = 9
 
 MODE_HOLD = 0.0
 MODE_MANEUVER = 1.0
@@ -127,6 +128,10 @@ K_SPEED = 0.08           # throttle per m/s of speed error
 K_SPEED_INTEGRAL = 0.02  # throttle per m of speed error
 HOLD_STALL_MARGIN = 0.8  # hold: the bank limit leaves 20 % of CLmax in reserve
 HOLD_LOAD_LIMITS = (-1.0, 3.0)  # g: what the hold mode may ask for
+# maneuver with a flight-path limit: the climb limit falls linearly from full at this many
+# times the 1 g stall speed to level flight at the floor
+CLIMB_SPEED_FULL = 1.6
+CLIMB_SPEED_FLOOR = 1.1
 MIN_AIRSPEED = 1.0       # m/s: keeps the aerodynamic angles defined in a tail slide
 
 
@@ -285,6 +290,22 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
         gamma_cmd = flight_path
         load_cmd = u[C_LOAD_FACTOR]
         roll_error = x[X_ROLL_TO_GO]
+        limit = u[C_FLIGHT_PATH_LIMIT]
+        if limit > 0.0:
+            # Beyond the paper: the load factor stays between what the hold's law asks for
+            # to fly -limit and the climb limit, so a pull ends in a climb at the limit
+            # instead of the first half of a loop (which left aircraft at half their stall
+            # speed). Near level the bounds are wide and the maneuver's own load factor is
+            # flown. A climb the thrust cannot sustain still bleeds speed, so the climb limit
+            # falls to level flight as the airspeed nears the 1 g stall speed.
+            path = math.asin(sin_flight_path)
+            speed_ratio = math.sqrt(prm[P_CL_MAX] * qbar_s / weight)  # V / V_stall(1 g)
+            climb_limit = limit * _clip((speed_ratio - CLIMB_SPEED_FLOOR)
+                                        / (CLIMB_SPEED_FULL - CLIMB_SPEED_FLOOR), 0.0, 1.0)
+            lift_share = max(cos_mu, 0.3)
+            gain = airspeed / GRAVITY * K_GAMMA
+            load_cmd = _clip(load_cmd, math.cos(limit) / lift_share + gain * (-limit - path),
+                             math.cos(climb_limit) / lift_share + gain * (climb_limit - path))
 
     # Speed: PI autothrottle.
     speed_error = u[C_SPEED] - airspeed

@@ -30,7 +30,8 @@ class AutopilotCommand:
 
     mode 'hold': heading (rad, clockwise from north) and altitude (m, up), or a climb angle
     (flight_path, rad) when hold_climb is true. mode 'maneuver': roll by bank_increment (rad)
-    from the present bank, then track load_factor (g); load_factor None holds the present one.
+    from the present bank, then track load_factor (g); load_factor None holds the present one;
+    flight_path_limit (rad, 0: none) bounds the load factor to what climbs or dives no steeper.
     """
 
     mode: str
@@ -42,6 +43,7 @@ class AutopilotCommand:
     load_factor: float | None = None
     maneuver: str = ''
     max_bank: float = DEFAULT_MAX_BANK
+    flight_path_limit: float = 0.0
 
 
 def quaternion_ned_from_euler(bank: float, pitch: float, heading: float) -> Floats:
@@ -134,6 +136,7 @@ def command_row(command: AutopilotCommand, state: Floats, params: Floats,
         new_state[dyn.X_ROLL_TO_GO] = 0.0
     elif command.mode == 'maneuver':
         row[dyn.C_MODE] = dyn.MODE_MANEUVER
+        row[dyn.C_FLIGHT_PATH_LIMIT] = command.flight_path_limit
         new_state[dyn.X_ROLL_TO_GO] = command.bank_increment
         if command.load_factor is None:
             row[dyn.C_LOAD_FACTOR] = present_load_factor(new_state, params, speed)

@@ -82,7 +82,8 @@ def maneuver_request(state: Floats, params: Floats, command_now: Floats,
     if style is None:
         return PredictionRequest(state.copy(), params, command_now.copy())
     command = AutopilotCommand(mode='maneuver', bank_increment=style.bank_increment_rad,
-                               load_factor=style.load_factor, maneuver=style.id)
+                               load_factor=style.load_factor, maneuver=style.id,
+                               flight_path_limit=style.flight_path_limit_rad)
     row, start = command_row(command, state, params, speed=cruise_speed)
     return PredictionRequest(start, params, row)
 

@@ -46,6 +46,7 @@ def command_message(aircraft_id, command, stamp, epoch=0):
         msg.bank_increment = float(command.bank_increment)
         msg.hold_load_factor = command.load_factor is None
         msg.load_factor = 0.0 if command.load_factor is None else float(command.load_factor)
+        msg.flight_path_limit = float(command.flight_path_limit)
     msg.maneuver = command.maneuver
     return msg
 
@@ -53,9 +54,11 @@ def command_message(aircraft_id, command, stamp, epoch=0):
 def autopilot_command(msg):
     """Return the AutopilotCommand of an AircraftCommand, or raise ValueError if it is bad."""
     values = (msg.heading, msg.altitude, msg.flight_path_angle, msg.bank_increment,
-              msg.load_factor)
+              msg.load_factor, msg.flight_path_limit)
     if not all(math.isfinite(v) for v in values):
         raise ValueError('non-finite value')
+    if not 0.0 <= msg.flight_path_limit <= math.pi / 2:
+        raise ValueError(f'flight_path_limit {msg.flight_path_limit} outside [0, pi/2] rad')
     if msg.mode == AircraftCommand.MODE_HOLD:
         return AutopilotCommand(mode='hold', heading=msg.heading, altitude=msg.altitude,
                                 flight_path=msg.flight_path_angle,
@@ -63,7 +66,7 @@ def autopilot_command(msg):
     if msg.mode == AircraftCommand.MODE_MANEUVER:
         return AutopilotCommand(mode='maneuver', bank_increment=msg.bank_increment,
                                 load_factor=None if msg.hold_load_factor else msg.load_factor,
-                                maneuver=msg.maneuver)
+                                maneuver=msg.maneuver, flight_path_limit=msg.flight_path_limit)
     raise ValueError(f'unknown mode {msg.mode}')
 
 

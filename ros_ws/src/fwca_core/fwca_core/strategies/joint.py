@@ -32,7 +32,7 @@ Beyond the paper (docs/algorithm.md, "The joint strategy", has the reasons):
 from bisect import bisect_right
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from itertools import islice
 import math
@@ -134,6 +134,9 @@ class JointParameters:
         'consecutive checks outside the cone that make a sender a liar', low=1))
     honest_checks: int = field(default=10, metadata=parameter(
         'consecutive checks inside the cone that clear a liar', low=1))
+    flight_path_limit_deg: float = field(default=30.0, metadata=parameter(
+        'steepest climb or dive a pull or push may reach, then holds (0: none, the paper), deg',
+        low=0.0, high=90.0))
 
 
 @dataclass
@@ -386,7 +389,10 @@ class JointAgent:
         self.cruise_speed = aircraft.cruise_speed
         self.algorithm = algorithm
         self.parameters = parameters
-        self.styles = {style.id: style for style in algorithm.maneuvers}
+        # the paper's pool, each pull and push ending at the flight-path limit (no loops)
+        limit = math.radians(parameters.flight_path_limit_deg)
+        self.styles = {style.id: replace(style, flight_path_limit_rad=limit)
+                       for style in algorithm.maneuvers}
         self.belief = Belief(aircraft.id, algorithm.message_max_age_s, mailbox)
         self.history: deque = deque(maxlen=OWN_HISTORY)  # (OwnTrajectories, tag) as sent
         self.commitment = Commitment()
@@ -960,7 +966,8 @@ class JointAgent:
                    'liars': sorted(self.liars)})
         style = self.styles[maneuver]
         return AutopilotCommand(mode='maneuver', bank_increment=style.bank_increment_rad,
-                                load_factor=style.load_factor, maneuver=maneuver)
+                                load_factor=style.load_factor, maneuver=maneuver,
+                                flight_path_limit=style.flight_path_limit_rad)
 
     def _recover(self, now, own, margins):
         self.events.append({'t': round(now, 3), 'id': self.id, 'kind': 'recovery',
