@@ -134,7 +134,7 @@ class JointParameters:
         'consecutive checks outside the cone that make a sender a liar', low=1))
     honest_checks: int = field(default=10, metadata=parameter(
         'consecutive checks inside the cone that clear a liar', low=1))
-    flight_path_limit_deg: float = field(default=30.0, metadata=parameter(
+    flight_path_limit_deg: float = field(default=45.0, metadata=parameter(
         'steepest climb or dive a pull or push may reach, then holds (0: none, the paper), deg',
         low=0.0, high=90.0))
 
