@@ -153,8 +153,8 @@ def test_dense_rings_agree_at_every_activation_on_a_perfect_link(encounter):
 def test_a_member_that_switches_after_agreeing_agreed_at_the_activation():
     """A member that commits what was assumed, then switches a tick later, agreed.
 
-    convergence-000247 (11 aircraft), perfect link: G commits the dive the others assumed,
-    then switches to roll_pull_+90 0.2 s later. The agreement is settled on each member's
+    convergence-000247 (11 aircraft), perfect link: I commits the dive the others assumed,
+    then switches to roll_pull_+30 0.3 s later. The agreement is settled on each member's
     message stamped at the activation instant, which carries what it committed then
     (docs/algorithm.md, "Agreement counted").
     """
@@ -165,10 +165,10 @@ def test_a_member_that_switches_after_agreeing_agreed_at_the_activation():
                                   perfect, config_dir())
     engine, result = fly(scenario)
     joint_log = [d for d in result.decisions if d.get('module') == 'joint']
-    activation = next(d for d in joint_log if d['id'] == 'G' and d['action'] == 'activation')
-    switch = next(d for d in joint_log if d['id'] == 'G' and d['action'] == 'switch')
-    assumed = {d['solution']['G'] for d in joint_log
-               if d['action'] == 'activation' and d['t'] == activation['t'] and d['id'] != 'G'}
+    activation = next(d for d in joint_log if d['id'] == 'I' and d['action'] == 'activation')
+    switch = next(d for d in joint_log if d['id'] == 'I' and d['action'] == 'switch')
+    assumed = {d['solution']['I'] for d in joint_log
+               if d['action'] == 'activation' and d['t'] == activation['t'] and d['id'] != 'I'}
     assert assumed == {activation['maneuver']} != {switch['maneuver']}
     assert switch['t'] > activation['t']
     assert sum(agent.agreement_checks for agent in engine.agent_list) > 0
