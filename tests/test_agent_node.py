@@ -104,3 +104,23 @@ def test_own_state_without_the_onboard_arrays_is_ignored(node):
                             gust=[0.0] * 3)
     node._on_state(onboard)
     assert list(node.own_states) == [10]
+
+
+def test_a_maneuver_command_carries_its_flight_path_limit_and_a_bad_one_is_refused():
+    """AircraftCommand round-trips the limit; one outside [0, pi/2] rad is a bad message."""
+    import math
+
+    from builtin_interfaces.msg import Time
+
+    from fwca_core.flight import AutopilotCommand
+    from fwca_sim.convert import autopilot_command, command_message
+    command = AutopilotCommand('maneuver', bank_increment=0.5, load_factor=5.0,
+                               maneuver='roll_pull_+30', flight_path_limit=math.radians(45.0))
+    msg = command_message('A', command, Time())
+    assert autopilot_command(msg) == command
+    paper = AutopilotCommand('maneuver', load_factor=-0.5, maneuver='dive')
+    assert autopilot_command(command_message('A', paper, Time())).flight_path_limit == 0.0
+    for bad in (-0.1, 2.0, math.nan):
+        msg.flight_path_limit = bad
+        with pytest.raises(ValueError):
+            autopilot_command(msg)
