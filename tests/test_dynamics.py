@@ -535,17 +535,20 @@ def test_the_hold_rolls_back_through_wings_level_from_past_the_knife_edge():
         assert gap.max() <= PREDICTION_TOLERANCE_M, (increment_deg, error_deg)
 
 
+@pytest.mark.parametrize('limit_deg', [30.0, 45.0])
 @pytest.mark.parametrize('speed', [50.0, 80.0])
-def test_a_pull_with_a_flight_path_limit_climbs_at_the_limit_and_keeps_its_speed(speed):
-    """A 5 g pull with a 30 deg flight-path limit ends in a climb, not the first half of a loop.
+def test_a_pull_with_a_flight_path_limit_climbs_at_the_limit_and_keeps_its_speed(speed,
+                                                                               limit_deg):
+    """A 5 g pull with a 30 or 45 deg flight-path limit ends in a climb, not half a loop.
 
     Without the limit (the paper's pool) the same pull from 80 m/s passes the vertical and goes
     over the top, down to a fifth of its speed. With it the climb stays within 1 deg of the
     limit and settles there, the load factor falling to what holds it (cos(30 deg) g, less the
-    small part thrust carries), until the airspeed nears the stall speed: the climb limit
-    falls to level flight from CLIMB_SPEED_FULL times the 1 g stall speed to
-    CLIMB_SPEED_FLOOR, so the aircraft never falls below the floor (measured 1.28 and 1.30
-    times from 50 and 80 m/s) and ends in a steady climb (the load factor within 0.3 g).
+    small part thrust carries), until the airspeed nears the stall speed: the climb allowed
+    falls to level flight at CLIMB_SPEED_FLOOR times the 1 g stall speed, so the aircraft never
+    falls below the floor (measured 1.28 and 1.30 times from 50 and 80 m/s) and ends in a
+    steady climb (the load factor within 0.3 g; a steeper fall of the climb with the speed
+    made a limit cycle, 0.13 to 1.58 g every 2.5 s from 50 m/s).
     """
     start = trimmed(speed=speed)[0]
 
@@ -560,22 +563,22 @@ def test_a_pull_with_a_flight_path_limit_climbs_at_the_limit_and_keeps_its_speed
                                               * AIRFRAME.cl_max))
         return flown.airspeed / stall_speed
 
-    limited = pull(30.0)
+    limited = pull(limit_deg)
     climb_deg = np.degrees(flight_path_angle(limited.velocity_enu))
-    assert climb_deg.max() < 31.0  # measured 30.6 deg
+    assert climb_deg.max() < limit_deg + 1.0  # measured 30.6 and 43.7 deg
     assert stall_ratio(limited).min() > dyn.CLIMB_SPEED_FLOOR
     late = slice(limited.at(25.0), None)
     assert np.ptp(limited.load_factor[late]) < 0.3  # measured 0.01 and 0.24 g
     assert climb_deg[late].min() > 0.0  # still climbing, at what the thrust sustains
-    if speed == 80.0:
-        # The limit and the 1.5 x floor are far: the climb reaches 30 deg and holds it.
+    if speed == 80.0 and limit_deg == 30.0:
+        # Far from the stall speed the climb reaches 30 deg and holds it.
         held = slice(limited.at(4.0), limited.at(8.0))
         assert np.abs(climb_deg[held] - 30.0).max() < 1.0
         unlimited = pull(0.0)
         assert np.degrees(flight_path_angle(unlimited.velocity_enu)).max() > 85.0
         assert stall_ratio(unlimited).min() < 0.6
     # Until the climb nears the limit the pull is the paper's: the same first 0.1 s.
-    unlimited_start = pull(0.0) if speed != 80.0 else unlimited
+    unlimited_start = unlimited if speed == 80.0 and limit_deg == 30.0 else pull(0.0)
     np.testing.assert_array_equal(limited.states[:10], unlimited_start.states[:10])
 
 

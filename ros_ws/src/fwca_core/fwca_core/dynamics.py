@@ -128,10 +128,11 @@ K_SPEED = 0.08           # throttle per m/s of speed error
 K_SPEED_INTEGRAL = 0.02  # throttle per m of speed error
 HOLD_STALL_MARGIN = 0.8  # hold: the bank limit leaves 20 % of CLmax in reserve
 HOLD_LOAD_LIMITS = (-1.0, 3.0)  # g: what the hold mode may ask for
-# maneuver with a flight-path limit: the climb limit falls linearly from full at this many
-# times the 1 g stall speed to level flight at the floor
-CLIMB_SPEED_FULL = 1.6
+# maneuver with a flight-path limit: below the limit, the climb allowed grows from level flight
+# at CLIMB_SPEED_FLOOR times the 1 g stall speed by CLIMB_PER_SPEED_RATIO rad per unit of that
+# ratio (a slope, not a band: a steeper one made a limit cycle through the speed)
 CLIMB_SPEED_FLOOR = 1.1
+CLIMB_PER_SPEED_RATIO = math.radians(60.0)
 MIN_AIRSPEED = 1.0       # m/s: keeps the aerodynamic angles defined in a tail slide
 
 
@@ -300,8 +301,8 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
             # falls to level flight as the airspeed nears the 1 g stall speed.
             path = math.asin(sin_flight_path)
             speed_ratio = math.sqrt(prm[P_CL_MAX] * qbar_s / weight)  # V / V_stall(1 g)
-            climb_limit = limit * _clip((speed_ratio - CLIMB_SPEED_FLOOR)
-                                        / (CLIMB_SPEED_FULL - CLIMB_SPEED_FLOOR), 0.0, 1.0)
+            climb_limit = _clip(CLIMB_PER_SPEED_RATIO * (speed_ratio - CLIMB_SPEED_FLOOR),
+                                0.0, limit)
             lift_share = max(cos_mu, 0.3)
             gain = airspeed / GRAVITY * K_GAMMA
             load_cmd = _clip(load_cmd, math.cos(limit) / lift_share + gain * (-limit - path),
