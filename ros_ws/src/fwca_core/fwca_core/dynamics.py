@@ -186,6 +186,17 @@ def swap_enu_ned(x, y, z):
 
 
 @numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
+def _flight_path_load(gamma_cmd, flight_path, cos_mu, airspeed):
+    """Return the hold's load factor (g) to fly flight-path angle gamma_cmd (rad).
+
+    The upright part at wind-axis bank mu plus K_GAMMA on the error; the maneuver's
+    flight-path limit bounds its load factor with the same law.
+    """
+    return (math.cos(gamma_cmd) / max(cos_mu, 0.3)
+            + airspeed / GRAVITY * K_GAMMA * (gamma_cmd - flight_path))
+
+
+@numba.njit(cache=True, inline='always', error_model='numpy', fastmath=True)
 def _clip(value, low, high):
     return min(max(value, low), high)
 
@@ -275,8 +286,7 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
         else:
             gamma_cmd = _clip(K_ALTITUDE * (u[C_ALTITUDE] - altitude),
                               -MAX_HOLD_CLIMB, MAX_HOLD_CLIMB)
-        load_cmd = (math.cos(gamma_cmd) / max(cos_mu, 0.3)
-                    + airspeed / GRAVITY * K_GAMMA * (gamma_cmd - flight_path))
+        load_cmd = _flight_path_load(gamma_cmd, flight_path, cos_mu, airspeed)
         load_cmd = _clip(load_cmd, HOLD_LOAD_LIMITS[0], HOLD_LOAD_LIMITS[1])
         # No steeper bank than the wing can hold level with a margin: cos(bank) >= 1 / n_max.
         load_margin = HOLD_STALL_MARGIN * prm[P_CL_MAX] * qbar_s / weight
@@ -303,10 +313,8 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
             speed_ratio = math.sqrt(prm[P_CL_MAX] * qbar_s / weight)  # V / V_stall(1 g)
             climb_limit = _clip(CLIMB_PER_SPEED_RATIO * (speed_ratio - CLIMB_SPEED_FLOOR),
                                 0.0, limit)
-            lift_share = max(cos_mu, 0.3)
-            gain = airspeed / GRAVITY * K_GAMMA
-            load_cmd = _clip(load_cmd, math.cos(limit) / lift_share + gain * (-limit - path),
-                             math.cos(climb_limit) / lift_share + gain * (climb_limit - path))
+            load_cmd = _clip(load_cmd, _flight_path_load(-limit, path, cos_mu, airspeed),
+                             _flight_path_load(climb_limit, path, cos_mu, airspeed))
 
     # Speed: PI autothrottle.
     speed_error = u[C_SPEED] - airspeed
