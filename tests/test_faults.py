@@ -7,7 +7,6 @@ from mcap.reader import make_reader
 import pytest
 from test_graph import fwca, kill_mid_run, killed_run_stops_cleanly
 
-from fwca_core.paths import scenarios_dir
 from fwca_sim.convert import peek_datalink_epoch
 
 
@@ -100,22 +99,30 @@ def test_others_know_a_restarting_agent_by_surveillance_until_they_hear_it(tmp_p
     """Run --restart-agents, realtime: while C is down the others count it non-cooperative.
 
     Its silence outlasts the maximum message age, so A, B and D take C as non-cooperative
-    (surveillance alone) and as cooperative again once C's new process is heard. The flight is
-    four_aircraft stretched to 20 s: a new agent process takes seconds to start and be
-    discovered on a loaded machine, and in 10 s it was, now and then, never heard again.
+    (surveillance alone) and as cooperative again once C's new process is heard. The four fly
+    east side by side for 30 s, always in datalink range: a new agent process takes seconds to
+    start on a loaded machine, and four_aircraft's formations fly out of range 11 s after the
+    kill, which on CI came before C's new process was up.
     """
-    scenario = (scenarios_dir() / 'four_aircraft.yaml').read_text()
-    longer = tmp_path / 'four_aircraft_20s.yaml'
-    longer.write_text(re.sub(r'(?m)^duration: .*$', 'duration: 20.0', scenario, count=1))
-    assert longer.read_text() != scenario
+    side_by_side = tmp_path / 'four_abreast.yaml'
+    side_by_side.write_text(
+        'name: four_abreast\n'
+        'description: four aircraft fly east side by side, 200 m apart, for 30 s\n'
+        'duration: 30.0\n'
+        'safe_distance: 42.0\n'
+        'aircraft:\n' + ''.join(
+            f'  - {{id: {name}, type: paper_uav, position: [0, {200 * k}, 3000], '
+            f'heading: 90, speed: 70, climb_rate: 0}}\n' for k, name in enumerate('ABCD')))
     code, stderr, _, out = kill_mid_run(tmp_path, graph_env, "id:='C'",
-                                        (str(longer), '--mode', 'realtime',
+                                        (str(side_by_side), '--mode', 'realtime',
                                          '--restart-agents'))
     assert code == 0, stderr
+    restarted = out / 'agent_C.1.log'
     for agent in 'ABD':
         log = (out / f'agent_{agent}.log').read_text()
         silent = re.search(r'C is silent: non-cooperative from t = ([0-9.]+) s', log)
         heard = re.search(r'C is heard again: cooperative from t = ([0-9.]+) s', log)
-        assert silent and heard, log[-800:]
+        assert silent and heard, (log[-800:], stderr[-800:],
+                                  restarted.read_text()[-800:] if restarted.exists() else None)
         assert float(silent.group(1)) < float(heard.group(1))
         assert 'C restarted: its epoch 1 begins' in log
