@@ -205,8 +205,12 @@ def test_rough_air_flies_the_same_through_the_graph(tmp_path, graph_env):
 
 
 def test_baseline_through_the_graph_loses_separation(tmp_path, graph_env):
-    """--no-ca: no agents, the scenario's real conflict, the same minima as the world alone."""
-    for name in PAPER_SCENARIOS:
+    """--no-ca: no agents, the scenario's real conflict, the same minima as the world alone.
+
+    The smallest and the largest of the paper's scenarios: the graph's world is one code for
+    every scenario, and test_world.py holds all six to their conflicts in-process.
+    """
+    for name in ('head_on', 'eight_aircraft'):
         out = tmp_path / name
         fwca(['run', name, '--no-ca', '--out', str(out)], graph_env)
         summary = json.loads((out / 'summary.json').read_text())

@@ -23,6 +23,7 @@ def recorder_state(status):
                             truth_recorded=0)
     RecorderNode._expect(state, serialize_message(String(data=json.dumps(status))))
     state.finished_at = state.last_write = time.monotonic() - 5.0  # quiet for 5 s since
+    state.last_write_off_datalink = state.last_write
     return state
 
 
@@ -55,3 +56,21 @@ def test_a_status_without_counts_leaves_the_quiet_rule_alone():
     state = recorder_state(['finished'])
     assert state.datalink_expected is None and state.truth_expected is None
     assert RecorderNode.done(state)
+
+
+def test_datalink_traffic_past_its_count_does_not_hold_the_recorder():
+    """Once every counted datalink message is in, more of them (an outsider's) are not traffic.
+
+    Before the count is complete, and for the other topics, any message still restarts the
+    quiet time.
+    """
+    from fwca_sim.recorder_node import RecorderNode
+    state = recorder_state({'event': 'finished', 'datalink_published': {'A': 3, 'B': 2}})
+    state.stats_recorded = {'A', 'B'}
+    state.datalink_recorded = 4
+    state.last_write = time.monotonic()  # a datalink message just now
+    assert not RecorderNode.done(state)
+    state.datalink_recorded = 9  # the count is complete; an outsider keeps publishing
+    assert RecorderNode.done(state)
+    state.last_write = state.last_write_off_datalink = time.monotonic()  # another topic
+    assert not RecorderNode.done(state)

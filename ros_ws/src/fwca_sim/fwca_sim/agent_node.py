@@ -89,6 +89,7 @@ from .executors import FINAL_DRAIN_S, node_main, spin_for
 
 LIE_OFFSET_M = 100.0  # how far north of its flight a lying agent (debug_liar) declares it
 MARKERS_EVERY = 5  # cones for viewers with every fifth prediction (2 Hz)
+DISCOVERY_REPORT_S = 5.0  # s: how often an agent waiting for discovery says what it lacks
 _ROS_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
               float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
 
@@ -626,15 +627,23 @@ class AgentNode(Node):
         commands with the world (and the recorder), the logs with the recorder: a message
         published before discovery has matched its subscribers would be lost.
         """
+        return not self.unmatched()
+
+    def unmatched(self):
+        """Return what datalink_ready still waits for: one 'what: have of needed' each."""
         recorder = self.expected_recorders
-        logs = (self.events_pub, self.decisions_pub, self.stats_pub, self.receipts_pub,
-                self.deadline_pub, self.markers_pub)
-        return (self.count_publishers(topics.shared(self, topics.DATALINK)) >= self.peers
-                and self.datalink_pub.get_subscription_count() >= self.peers + recorder
-                and self.command_pub.get_subscription_count() >= 1 + recorder
-                and self.done_pub.get_subscription_count() >= (1 if self.mode == 'lockstep'
-                                                               else 0)
-                and all(p.get_subscription_count() >= recorder for p in logs))
+        needs = [('datalink publishers', self.count_publishers(
+                     topics.shared(self, topics.DATALINK)), self.peers),
+                 ('datalink subscribers', self.datalink_pub.get_subscription_count(),
+                  self.peers + recorder),
+                 ('command subscribers', self.command_pub.get_subscription_count(),
+                  1 + recorder),
+                 ('done subscribers', self.done_pub.get_subscription_count(),
+                  1 if self.mode == 'lockstep' else 0)]
+        needs += [(f'{p.topic_name} subscribers', p.get_subscription_count(), recorder)
+                  for p in (self.events_pub, self.decisions_pub, self.stats_pub,
+                            self.receipts_pub, self.deadline_pub, self.markers_pub)]
+        return [f'{what}: {have} of {needed}' for what, have, needed in needs if have < needed]
 
 
 def declared_elsewhere(message, offset):
@@ -657,8 +666,16 @@ def run_agents(nodes, executor):
     whatever the others do, so a process of several agents decides as the same agents would in
     processes of their own.
     """
+    waiting_since = reported = time.monotonic()
     while not all(node.datalink_ready() for node in nodes):
         executor.spin_once(timeout_sec=0.05)
+        if time.monotonic() - reported > DISCOVERY_REPORT_S:  # say what it waits for
+            reported = time.monotonic()
+            for node in nodes:
+                if node.unmatched():
+                    node.get_logger().warning(
+                        f'{reported - waiting_since:.0f} s and still waiting for discovery: '
+                        + '; '.join(node.unmatched()))
     while rclpy.ok() and not all(node.finished for node in nodes):
         worked = False
         for node in nodes:

@@ -102,6 +102,7 @@ class RecorderNode(Node):
             'without a message (0: only on SIGINT/SIGTERM)')
         self.finished_at = None
         self.last_write = time.monotonic()
+        self.last_write_off_datalink = self.last_write  # see done()
         # What the world's 'finished' status says was sent: its own truth samples, every
         # agent's datalink messages, and then each agent publishes its final datalink counts
         # once. The recorder waits for them all (at most topics.END_WAIT_S) before the quiet
@@ -222,10 +223,12 @@ class RecorderNode(Node):
         if self.live is not None:
             self.live.log(channel_id, data, log_time)
         self.last_write = time.monotonic()
+        if channel_id == self.channels.get(self.datalink_topic):
+            self.datalink_recorded += 1
+            return
+        self.last_write_off_datalink = self.last_write
         if channel_id in self.truth_channels:
             self.truth_recorded += 1
-        elif channel_id == self.channels.get(self.datalink_topic):
-            self.datalink_recorded += 1
         elif channel_id in self.stats_channels:
             self.stats_recorded.add(self.stats_channels[channel_id])
         elif channel_id == self.channels.get(self.status_topic) and b'finished' in bytes(data):
@@ -249,18 +252,23 @@ class RecorderNode(Node):
         """Return whether the run is over.
 
         The world finished, everything it says was sent has been recorded (or topics.END_WAIT_S
-        passed), and nothing has arrived for the quiet time.
+        passed), and nothing has arrived for the quiet time. Once every datalink message the
+        world counted is in, the datalink no longer counts as traffic: a publisher outside the
+        run (an attacker, or another graph in the domain) would otherwise keep the recorder
+        waiting until the launcher stops it (launcher.end_wait_s after the end).
         """
         if self.quiet_after_finish <= 0.0 or self.finished_at is None:
             return False
         now = time.monotonic()
-        complete = (self.datalink_expected is None or (
+        datalink_complete = self.datalink_expected is not None and (
             self.datalink_recorded >= self.datalink_expected
-            and self.stats_recorded >= self.stats_expected)) and (
+            and self.stats_recorded >= self.stats_expected)
+        complete = (self.datalink_expected is None or datalink_complete) and (
             self.truth_expected is None or self.truth_recorded >= self.truth_expected)
         if not complete and now - self.finished_at < topics.END_WAIT_S:
             return False
-        return now - self.last_write > self.quiet_after_finish
+        last = self.last_write_off_datalink if datalink_complete else self.last_write
+        return now - last > self.quiet_after_finish
 
     def close(self):
         """Finish the MCAP file (summary and index) so it is readable; stop the live view."""
