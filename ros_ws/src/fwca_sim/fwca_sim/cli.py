@@ -98,6 +98,11 @@ def command_run(options):
     _check_overrides(options)
     agents = [] if options.no_ca else [s.id for s in scenario.aircraft if s.cooperative]
     env = launcher.graph_environment(options.domain_id)
+    if options.restart_agents and 'FASTDDS_BUILTIN_TRANSPORTS' not in env:
+        # Fast DDS 2.14's shared-memory transport may never carry samples to a process
+        # started again after a crash (eProsima/Fast-DDS#5053, open): now and then the new
+        # agent was never matched. A run that restarts agents uses UDPv4 alone.
+        env['FASTDDS_BUILTIN_TRANSPORTS'] = os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
     domain_lock = _claim_domain_or_say(launcher, env)
     if domain_lock is None:
         return 1
@@ -619,7 +624,8 @@ def build_parser():
     run.add_argument('--restart-agents', action='store_true',
                      help='start an agent process that dies again, in a new epoch (its aircraft '
                      'holds its last command meanwhile, the others know it by surveillance '
-                     'until they hear it again); default: a dying process stops the run')
+                     'until they hear it again; DDS then runs over UDPv4 alone); default: a '
+                     'dying process stops the run')
     run.add_argument('--no-auth', action='store_true',
                      help='datalink authentication off: agents sign nothing and believe any '
                      'well-formed message (default: on, with a fresh key per agent)')
