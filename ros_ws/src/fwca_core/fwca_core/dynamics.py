@@ -258,7 +258,7 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
     sin_flight_path = _clip(-air_down / airspeed, -1.0, 1.0)  # the flight path through the air
     cos_flight_path = math.sqrt(1.0 - sin_flight_path * sin_flight_path)
     flight_path = 0.0
-    if hold or with_outputs:
+    if hold or with_outputs or u[C_FLIGHT_PATH_LIMIT] > 0.0:
         flight_path = math.asin(sin_flight_path)
     altitude = -x[X_DOWN]
     log_sigma = log_density_ratio(altitude)
@@ -309,12 +309,12 @@ def closed_loop_derivative(x, u, prm, dx, y, with_outputs=True):
             # speed). Near level the bounds are wide and the maneuver's own load factor is
             # flown. A climb the thrust cannot sustain still bleeds speed, so the climb limit
             # falls to level flight as the airspeed nears the 1 g stall speed.
-            path = math.asin(sin_flight_path)
             speed_ratio = math.sqrt(prm[P_CL_MAX] * qbar_s / weight)  # V / V_stall(1 g)
             climb_limit = _clip(CLIMB_PER_SPEED_RATIO * (speed_ratio - CLIMB_SPEED_FLOOR),
                                 0.0, limit)
-            load_cmd = _clip(load_cmd, _flight_path_load(-limit, path, cos_mu, airspeed),
-                             _flight_path_load(climb_limit, path, cos_mu, airspeed))
+            load_cmd = _clip(load_cmd,
+                             _flight_path_load(-limit, flight_path, cos_mu, airspeed),
+                             _flight_path_load(climb_limit, flight_path, cos_mu, airspeed))
 
     # Speed: PI autothrottle.
     speed_error = u[C_SPEED] - airspeed

@@ -672,10 +672,11 @@ def run_agents(nodes, executor):
         if time.monotonic() - reported > DISCOVERY_REPORT_S:  # say what it waits for
             reported = time.monotonic()
             for node in nodes:
-                if node.unmatched():
+                missing = node.unmatched()
+                if missing:
                     node.get_logger().warning(
                         f'{reported - waiting_since:.0f} s and still waiting for discovery: '
-                        + '; '.join(node.unmatched()))
+                        + '; '.join(missing))
     while rclpy.ok() and not all(node.finished for node in nodes):
         worked = False
         for node in nodes:
