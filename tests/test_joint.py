@@ -471,8 +471,12 @@ def test_the_liar_check_finds_its_declaration_by_bisection_or_scan_alike():
     def message(sequence, stamp):
         return TrajectoryMessage('B', sequence, stamp, (), np.zeros((0, 50, 3)), '', '', 10.4,
                                  np.zeros(3), np.zeros(3), current=current)
+    def history(stamps, announced=lambda k: False):
+        """Return the (message, announced, gap, stamp) entries observe keeps of stamps."""
+        return deque(((message(k, t), announced(k), t - stamps[k - 1] if k else -math.inf, t)
+                      for k, t in enumerate(stamps)), maxlen=30)
     stamps = [0.0, 0.1, 0.2, 0.2, 0.3, 0.5, 0.6, 0.6, 0.9, 1.0, 1.3, 1.4]
-    said = deque(((message(k, t), k % 3 == 0) for k, t in enumerate(stamps)), maxlen=30)
+    said = history(stamps, lambda k: k % 3 == 0)
     age = agent.parameters.liar_check_age_s
     for now in np.arange(age - 0.2, age + 1.6, 0.05):
         bisected = agent._declaration(said, now, True)
@@ -481,7 +485,7 @@ def test_the_liar_check_finds_its_declaration_by_bisection_or_scan_alike():
         if bisected is not None:
             assert bisected[0] is scanned[0]
             assert all(a is b for a, b in zip(bisected[1], scanned[1]))
-    quiet = deque(((m, False) for m, _ in said), maxlen=30)  # no commitment announced
+    quiet = history(stamps)  # no commitment announced
     assert agent._declaration(quiet, age + 0.25, True)[0].sequence == 3  # the last at 0.2 s
     assert agent._declaration(deque(), age, True) is None
     # A sender silent for longer than the message age since the declaration (now included) was
@@ -492,7 +496,7 @@ def test_the_liar_check_finds_its_declaration_by_bisection_or_scan_alike():
         assert agent._declaration(announced, 1.4 + max_age, True) is not None
         assert agent._declaration(announced, 1.4 + max_age + 0.05, True) is None
     after = [0.2 + max_age + 0.3 * k for k in range(7)]  # heard again, every 0.3 s
-    gap = deque(((message(k, t), False) for k, t in enumerate([0.0, 0.1, *after])), maxlen=30)
+    gap = history([0.0, 0.1, *after])
     assert agent._declaration(gap, age + 0.05, True) is None  # silent from 0.1 s to after[0]
     assert agent._declaration(gap, after[0] + age - 0.05, True) is None  # 0.1 s governs
     assert agent._declaration(gap, after[0] + age, True)[0].stamp == after[0]  # heard since

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from itertools import islice
 import math
+from operator import itemgetter
 import struct
 from typing import Any, TYPE_CHECKING
 
@@ -182,6 +183,83 @@ def _pair_pads(options, counts, t0s, pairs, first_only, ud_a, ud_b, step, points
 
 
 @numba.njit(cache=True)
+def _links(options, counts, t0s, thresholds, margin, horizon, ud_a, ud_b, step, points):
+    """Return (near, present) of a decision's nodes, both (n, n), in one compiled call.
+
+    near: whether two nodes could meet inside the horizon (their distance now under both
+    speeds times the horizon, the threshold and the margin); present: m, the PAD of their
+    present trajectories (option 0 each) less the threshold, where near (else inf). The sums
+    run in the order numpy's did (the decisions keep their bits).
+    """
+    n = options.shape[0]
+    speeds = np.empty(n)
+    for i in range(n):
+        dx = options[i, 0, 1, 0] - options[i, 0, 0, 0]
+        dy = options[i, 0, 1, 1] - options[i, 0, 0, 1]
+        dz = options[i, 0, 1, 2] - options[i, 0, 0, 2]
+        speeds[i] = math.sqrt(dx * dx + dy * dy + dz * dz) / step
+    near = np.zeros((n, n), dtype=np.bool_)
+    for i in range(n):
+        for j in range(n):
+            if i == j:
+                continue
+            reach = (speeds[i] + speeds[j]) * horizon + thresholds[i, j] + margin
+            dx = options[i, 0, 0, 0] - options[j, 0, 0, 0]
+            dy = options[i, 0, 0, 1] - options[j, 0, 0, 1]
+            dz = options[i, 0, 0, 2] - options[j, 0, 0, 2]
+            near[i, j] = math.sqrt(dx * dx + dy * dy + dz * dz) < reach
+    present = np.full((n, n), np.inf)
+    pairs = _upper_pairs(near)
+    if pairs.shape[0]:
+        pads = _pair_pads(options, counts, t0s, pairs, True, ud_a, ud_b, step, points)
+        for p in range(pairs.shape[0]):
+            i, j = pairs[p, 0], pairs[p, 1]
+            present[i, j] = pads[p, 0, 0] - thresholds[i, j]
+            present[j, i] = present[i, j]
+    return near, present
+
+
+@numba.njit(cache=True)
+def _upper_pairs(linked):
+    """Return (P, 2) int64: the (i, j), i < j, where linked[i, j], row by row (np.argwhere's)."""
+    n = linked.shape[0]
+    count = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            if linked[i, j]:
+                count += 1
+    pairs = np.empty((count, 2), dtype=np.int64)
+    count = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            if linked[i, j]:
+                pairs[count, 0], pairs[count, 1] = i, j
+                count += 1
+    return pairs
+
+
+@numba.njit(cache=True)
+def _touching(members, present):
+    """Return (P, 2) int64: the member pairs (i < j) whose present trajectories intrude.
+
+    In the order of the members (each i, then each j), the pairs where present[i, j] < 0.
+    """
+    count = 0
+    for i in members:
+        for j in members:
+            if i < j and present[i, j] < 0.0:
+                count += 1
+    pairs = np.empty((count, 2), dtype=np.int64)
+    count = 0
+    for i in members:
+        for j in members:
+            if i < j and present[i, j] < 0.0:
+                pairs[count, 0], pairs[count, 1] = i, j
+                count += 1
+    return pairs
+
+
+@numba.njit(cache=True)
 def _intrusion(i, pads, pair_of, thresholds, near, kinds, in_cluster, counts, assignment):
     """Return (M_i,) m: node i's options' summed intrusion against every node near it.
 
@@ -275,9 +353,10 @@ def encode_intent(version: int, commit_time: float | None) -> bytes:
     return _INTENT.pack(version, math.nan if commit_time is None else commit_time)
 
 
-def _stamp_of(said_entry):
-    """Return the stamp, s, of a (message, announced) entry of the liar check's history."""
-    return said_entry[0].stamp
+# The entries of the liar check's history, (message, announced, gap, stamp): gap s, the stamp
+# less the one before it (-inf for the first); stamp s, the message's (read in C by bisection).
+_gap_of = itemgetter(2)
+_stamp_of = itemgetter(3)
 
 
 def decode_intent(message: TrajectoryMessage) -> tuple[int, float | None] | None:
@@ -417,7 +496,8 @@ class JointAgent:
         self.trust: dict[str, int] = {}  # liar id -> consecutive checks inside its cone
         self.liars: set[str] = set()
         # id -> its last SAID_KEPT messages, each with whether it announced a new commitment
-        # (its active maneuver or intent differs from the message before it)
+        # (its active maneuver or intent differs from the message before it), its stamp's gap
+        # to the message before it and its stamp (_gap_of, _stamp_of)
         self.said: dict[str, deque] = {}
         # senders whose stamps went back once (a restarted clock): their history is scanned
         self.said_out_of_order: set[str] = set()
@@ -495,7 +575,9 @@ class JointAgent:
                 if before is not None and latest.stamp < before.stamp:
                     self.said_out_of_order.add(other)
                 said.append((latest, before is not None and (
-                    latest.active != before.active or latest.intent != before.intent)))
+                    latest.active != before.active or latest.intent != before.intent),
+                    -math.inf if before is None else latest.stamp - before.stamp,
+                    latest.stamp))
             checked = self._declaration(said, now, other not in self.said_out_of_order)
             if checked is None:
                 continue
@@ -514,7 +596,8 @@ class JointAgent:
     def _declaration(self, said, now, in_order=True):
         """Return (message, its trajectories) to check a sender's track against now, or None.
 
-        said: the sender's last (message, whether it announced a new commitment), oldest first.
+        said: the sender's last (message, whether it announced a new commitment, its stamp's
+        gap to the one before, its stamp), oldest first.
         The flight follows the present trajectory of the last commitment it announced. A
         commitment younger than `liar_change_age_s` has had too little time to move the flight
         beyond the tolerance, so the newest declaration at least that old governs: the one of about
@@ -537,17 +620,17 @@ class JointAgent:
                 return None
         else:
             old = len(said)
-            for message, _ in reversed(said):
+            for message, _, _, _ in reversed(said):
                 old -= 1
                 if message.stamp <= limit:
                     break
             else:
                 return None
-        entries = list(islice(said, old, None))
-        reference = entries[0][0]
+        reference = said[old][0]
         if reference.current is None:
             return None
-        changes = [message for message, announced in entries[1:] if announced]
+        later = list(islice(said, old + 1, None))
+        changes = [message for message, announced, _, _ in later if announced]
         if len(changes) > p.liar_excused_changes:
             declared = [reference.current, *reference.positions] + \
                 ([] if reference.recovery is None else [reference.recovery])
@@ -559,12 +642,15 @@ class JointAgent:
             declared = [reference.current]
         if now - reference.stamp > self.algorithm.prediction_horizon_s + 1e-9:
             return None
-        heard = [message.stamp for message, _ in entries]
-        if not in_order:
-            heard.sort()
+        max_age = self.algorithm.message_max_age_s + 1e-9
+        if in_order:  # each entry keeps its gap to the one before: the longest, in C
+            if now - said[-1][0].stamp > max_age or \
+                    (later and max(map(_gap_of, later)) > max_age):
+                return None
+            return reference, declared
+        heard = sorted([said[old][3], *(stamp for _, _, _, stamp in later)])
         heard.append(now)
-        if any(later - earlier > self.algorithm.message_max_age_s + 1e-9
-               for earlier, later in zip(heard, heard[1:])):
+        if any(after - before > max_age for before, after in zip(heard, heard[1:])):
             return None
         return reference, declared
 
@@ -741,20 +827,10 @@ class JointAgent:
         for k, node in enumerate(nodes):
             stacked[k, :counts[k]] = node.options
         t0s = np.array([node.t0 for node in nodes])
-        positions = stacked[:, 0, 0]
-        speeds = np.linalg.norm(stacked[:, 0, 1] - stacked[:, 0, 0], axis=1) / step
-        reach = (speeds[:, None] + speeds[None, :]) * algorithm.prediction_horizon_s + \
-            thresholds + p.cluster_margin_m
-        near = np.linalg.norm(positions[:, None] - positions[None, :], axis=2) < reach
-        np.fill_diagonal(near, False)
         # Present trajectories (option 0) against each other: the cluster's links.
-        present = np.full((n, n), np.inf)
-        pairs = np.argwhere(np.triu(near))
-        if len(pairs):
-            pads = _pair_pads(stacked, counts, t0s, pairs, True, algorithm.ud_a,
-                              algorithm.ud_b, step, points)[:, 0, 0]
-            present[pairs[:, 0], pairs[:, 1]] = pads - thresholds[pairs[:, 0], pairs[:, 1]]
-            present[pairs[:, 1], pairs[:, 0]] = present[pairs[:, 0], pairs[:, 1]]
+        near, present = _links(stacked, counts, t0s, thresholds, p.cluster_margin_m,
+                               algorithm.prediction_horizon_s, algorithm.ud_a, algorithm.ud_b,
+                               step, points)
         linked = present < p.cluster_margin_m
         cluster = self._cluster(linked, present, nodes)
         variables = [i for i in cluster if nodes[i].kind == MEMBER]
@@ -782,10 +858,7 @@ class JointAgent:
             own_intrusion = np.zeros(1)
         # The cluster commits together: when the first intrusion of its present trajectories
         # begins within the lead, every member flies its part (all compute the same instant).
-        members = np.array(cluster, dtype=np.int64)
-        first, second = np.meshgrid(members, members, indexing='ij')
-        touching = (first < second) & (present[first, second] < 0.0)
-        intruding = np.stack([first[touching], second[touching]], axis=1)
+        intruding = _touching(np.array(cluster, dtype=np.int64), present)
         trigger = math.inf
         if len(intruding):
             trigger = float(_first_intrusions(
@@ -809,7 +882,7 @@ class JointAgent:
         # The pairs (i < j) of a variable and a node near it, in order (near is symmetric).
         wanted = np.zeros((n, n), dtype=np.bool_)
         wanted[variables] = near[variables]
-        pairs = np.argwhere(np.triu(wanted | wanted.T))
+        pairs = _upper_pairs(wanted | wanted.T)
         pair_of = np.full((n, n), -1, dtype=np.int64)
         if not len(pairs):
             return np.zeros((0, widest, widest)), pair_of
