@@ -239,6 +239,18 @@ def _upper_pairs(linked):
 
 
 @numba.njit(cache=True)
+def _gap_to(trajectory, t, t0, step, position):
+    """Return m: how far `position` is from a trajectory (1, K, 3) stamped t0, sampled at t s.
+
+    Summed (x^2 + y^2) + z^2, as numpy's dot of the offset summed it (the check keeps its bits).
+    """
+    at = np.empty(3)
+    _sample(trajectory, 0, t, t0, step, at)
+    dx, dy, dz = position[0] - at[0], position[1] - at[1], position[2] - at[2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@numba.njit(cache=True)
 def _touching(members, present):
     """Return (P, 2) int64: the member pairs (i < j) whose present trajectories intrude.
 
@@ -582,13 +594,10 @@ class JointAgent:
             if checked is None:
                 continue
             message, declared = checked
-            at = np.empty(3)
             gap = math.inf
             for trajectory in declared:
-                _sample(trajectory[None], 0, now, message.stamp,
-                        self.algorithm.prediction_step_s, at)
-                offset = picture.positions[k] - at
-                gap = min(gap, math.sqrt(offset.dot(offset)))  # np.linalg.norm's own sum
+                gap = min(gap, _gap_to(trajectory[None], now, message.stamp,
+                                       self.algorithm.prediction_step_s, picture.positions[k]))
             outside = gap - uncertainty_radius(now - message.stamp, self.algorithm.ud_a,
                                                self.algorithm.ud_b)
             self._judge(now, other, outside > self.liar_tolerance_m, outside)
