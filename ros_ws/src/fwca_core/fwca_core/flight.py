@@ -122,29 +122,40 @@ def command_row(command: AutopilotCommand, state: Floats, params: Floats,
         factor exactly (to 1e-6 g); otherwise to about 0.01 g, since the throttle enters the
         pitch loop's speed feedforward.
     """
-    row = np.zeros(dyn.COMMAND_SIZE)
-    new_state = state.copy()
-    row[dyn.C_SPEED] = np.nan if speed is None else speed
-    row[dyn.C_MAX_BANK] = command.max_bank
-    new_state[dyn.X_PITCH_BIAS] = 0.0
-    if command.mode == 'hold':
-        row[dyn.C_MODE] = dyn.MODE_HOLD
-        row[dyn.C_HEADING] = command.heading
-        row[dyn.C_ALTITUDE] = command.altitude
-        row[dyn.C_FLIGHT_PATH] = command.flight_path
-        row[dyn.C_HOLD_CLIMB] = 1.0 if command.hold_climb else 0.0
-        new_state[dyn.X_ROLL_TO_GO] = 0.0
-    elif command.mode == 'maneuver':
-        row[dyn.C_MODE] = dyn.MODE_MANEUVER
-        row[dyn.C_FLIGHT_PATH_LIMIT] = command.flight_path_limit
-        new_state[dyn.X_ROLL_TO_GO] = command.bank_increment
-        if command.load_factor is None:
-            row[dyn.C_LOAD_FACTOR] = present_load_factor(new_state, params, speed)
+    rows, states = command_rows([command], state, params, speed)
+    return rows[0], states[0]
+
+
+def command_rows(commands: Sequence[AutopilotCommand], state: Floats, params: Floats,
+                 speed: float | None = None) -> tuple[Floats, Floats]:
+    """Return command_row of each command from one state: (R, COMMAND_SIZE) rows, (R, STATE_SIZE).
+
+    One array each for all the commands (a prediction builds a pool of them at every cycle).
+    """
+    rows = np.zeros((len(commands), dyn.COMMAND_SIZE))
+    states = np.repeat(np.asarray(state, dtype=np.float64)[None], len(commands), axis=0)
+    rows[:, dyn.C_SPEED] = np.nan if speed is None else speed
+    states[:, dyn.X_PITCH_BIAS] = 0.0
+    for row, new_state, command in zip(rows, states, commands):
+        row[dyn.C_MAX_BANK] = command.max_bank
+        if command.mode == 'hold':
+            row[dyn.C_MODE] = dyn.MODE_HOLD
+            row[dyn.C_HEADING] = command.heading
+            row[dyn.C_ALTITUDE] = command.altitude
+            row[dyn.C_FLIGHT_PATH] = command.flight_path
+            row[dyn.C_HOLD_CLIMB] = 1.0 if command.hold_climb else 0.0
+            new_state[dyn.X_ROLL_TO_GO] = 0.0
+        elif command.mode == 'maneuver':
+            row[dyn.C_MODE] = dyn.MODE_MANEUVER
+            row[dyn.C_FLIGHT_PATH_LIMIT] = command.flight_path_limit
+            new_state[dyn.X_ROLL_TO_GO] = command.bank_increment
+            if command.load_factor is None:
+                row[dyn.C_LOAD_FACTOR] = present_load_factor(new_state, params, speed)
+            else:
+                row[dyn.C_LOAD_FACTOR] = command.load_factor
         else:
-            row[dyn.C_LOAD_FACTOR] = command.load_factor
-    else:
-        raise ValueError(f'unknown autopilot mode {command.mode!r}')
-    return row, new_state
+            raise ValueError(f'unknown autopilot mode {command.mode!r}')
+    return rows, states
 
 
 def present_load_factor(state: Floats, params: Floats, speed: float | None = None,

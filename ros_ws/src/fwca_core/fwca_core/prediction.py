@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import dynamics as dyn
 from .airframe import P_MAX_SPEED
-from .flight import AutopilotCommand, command_row, trim
+from .flight import AutopilotCommand, command_row, command_rows, trim
 
 if TYPE_CHECKING:
     from .algorithm_config import ManeuverStyle
@@ -81,11 +81,16 @@ def maneuver_request(state: Floats, params: Floats, command_now: Floats,
     """
     if style is None:
         return PredictionRequest(state.copy(), params, command_now.copy())
-    command = AutopilotCommand(mode='maneuver', bank_increment=style.bank_increment_rad,
-                               load_factor=style.load_factor, maneuver=style.id,
-                               flight_path_limit=style.flight_path_limit_rad)
-    row, start = command_row(command, state, params, speed=cruise_speed)
+    row, start = command_row(style_command(style), state, params, speed=cruise_speed)
     return PredictionRequest(start, params, row)
+
+
+@lru_cache(maxsize=256)
+def style_command(style: 'ManeuverStyle') -> AutopilotCommand:
+    """Return the AutopilotCommand that flies a maneuver style."""
+    return AutopilotCommand(mode='maneuver', bank_increment=style.bank_increment_rad,
+                            load_factor=style.load_factor, maneuver=style.id,
+                            flight_path_limit=style.flight_path_limit_rad)
 
 
 def recovery_request(state: Floats, params: Floats, hold_row: Floats) -> PredictionRequest:
@@ -188,10 +193,16 @@ def predict(requests: Sequence[PredictionRequest], horizon: float, points: int) 
     """
     if not requests:
         return np.zeros((0, points, 3))
-    states = np.array([r.state for r in requests])
-    commands = np.array([r.command for r in requests])
-    out = np.empty((len(requests), points, 3))
-    fly_samples(states, commands, [r.params for r in requests], horizon / points, points, out)
+    return _fly_rows(np.array([r.state for r in requests]),
+                     np.array([r.command for r in requests]), [r.params for r in requests],
+                     horizon, points)
+
+
+def _fly_rows(states: Floats, commands: Floats, param_rows: Sequence[Floats], horizon: float,
+              points: int) -> Floats:
+    """Fly (R, STATE_SIZE) states with their command rows; return (R, points, 3) ENU, m."""
+    out = np.empty((len(states), points, 3))
+    fly_samples(states, commands, param_rows, horizon / points, points, out)
     return out
 
 
@@ -230,19 +241,29 @@ def predict_with_lead(plans: Sequence[PredictionPlan], horizon: float, points: i
     if lead:
         fly_samples(states, commands, [plan.present.params for plan in plans], step, lead,
                     first)
-    requests: list[PredictionRequest] = []
+    start_states: list[Floats] = []  # every row's start state and command row, in output order
+    command_rows_of: list[Floats] = []
+    param_rows: list[Floats] = []
     for plan, reached in zip(plans, states):
         present = plan.present
+        styles = [row for row in plan.rows if row is not None and not isinstance(row, str)]
+        maneuvers = iter(zip(*command_rows([style_command(style) for style in styles], reached,
+                                           present.params, speed=plan.cruise_speed)))
         for row in plan.rows:
             if row is None:
-                requests.append(PredictionRequest(reached.copy(), present.params,
-                                                  present.command.copy()))
+                start_states.append(reached)
+                command_rows_of.append(present.command)
             elif isinstance(row, str):  # RECOVERY
-                requests.append(recovery_request(reached, present.params, plan.hold_row))
+                recovery = recovery_request(reached, present.params, plan.hold_row)
+                start_states.append(recovery.state)
+                command_rows_of.append(recovery.command)
             else:
-                requests.append(maneuver_request(reached, present.params, present.command,
-                                                 row, plan.cruise_speed))
-    rest = predict(requests, horizon - lead * step, points - lead)
+                command, reset = next(maneuvers)
+                start_states.append(reset)
+                command_rows_of.append(command)
+            param_rows.append(present.params)
+    rest = _fly_rows(np.array(start_states), np.array(command_rows_of), param_rows,
+                     horizon - lead * step, points - lead)
     out: list[Floats] = []
     start = 0
     for k, plan in enumerate(plans):
