@@ -139,10 +139,16 @@ def test_an_encounter_is_a_pure_function_of_seed_k_and_family():
     assert forward == backward
     assert forward[3] != encounter_document(model, 10, 3)
     assert len({d['name'] for d in forward}) == 12
-    # The family is drawn from (seed, k) alone: changing other families' weights keeps k's
-    # family-specific geometry when it keeps the family.
     family, count = choose(model, 9, 3)
     assert forward[3]['name'].startswith(family) and len(forward[3]['aircraft']) == count
+    # The family is drawn from (seed, k) alone, the geometry from (seed, k, family): other
+    # weights keep encounter k exactly when they keep its family and N.
+    reweighted = _model(families={'convergence': 5.0, 'ring': 1.0, 'formations': 2.0,
+                                  'merge': 1.0, 'overtake': 1.0, 'vertical': 1.0,
+                                  'near_miss': 3.0})
+    kept = [k for k in range(12) if choose(reweighted, 9, k) == choose(model, 9, k)]
+    assert 0 < len(kept) < 12  # some draws keep their family and N, others do not
+    assert all(encounter_document(reweighted, 9, k) == forward[k] for k in kept)
 
 
 def test_ring_is_symmetric_and_formations_need_even_counts():

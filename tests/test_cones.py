@@ -127,10 +127,11 @@ def test_the_shipped_cones_are_what_their_command_measures():
         for airframe in available_airframes(config_dir())) for level in SKIES}
     table = cone_table(ALGORITHM, fitted, shipped['quantile'])
     assert table['cones'] == shipped['cones']
-    # calm air keeps the paper's cone, so calm flights are unchanged; rougher is never narrower
+    # calm air keeps the paper's cone, so calm flights are unchanged
     assert table['cones']['none'] == {'a': ALGORITHM.ud_a, 'b': ALGORITHM.ud_b}
-    widths = [table['cones'][level]['a'] * 25 + table['cones'][level]['b'] * 5
-              for level in SKIES]
+    # rougher air measures wider cones at 5 s (cone_table then never lets one narrow: its
+    # running maximum would hide a measurement that did)
+    widths = [fitted[level][0] * 25 + fitted[level][1] * 5 for level in SKIES]
     assert widths == sorted(widths)
 
 

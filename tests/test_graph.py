@@ -134,6 +134,7 @@ def test_recording_loses_nothing(graph_runs):
         elif topic.endswith('/command'):
             commands[topic] = commands.get(topic, 0) + 1
     expected = round(10.0 * TRUTH_RATE) + 1
+    assert set(truth) == {f'/{i}/truth' for i in 'ABCD'}
     for topic, stamps in truth.items():
         assert len(stamps) == expected, topic
         assert stamps == [round(k * 1e9 / TRUTH_RATE) for k in range(expected)], topic
@@ -403,7 +404,9 @@ def test_viewer_topics_show_the_cones_the_agents_predicted(graph_runs):
         for k, line in enumerate(lines):
             points = [c for p in line.points for c in (p.x, p.y, p.z)]
             assert points == pytest.approx(list(message.positions[k * 150:(k + 1) * 150]))
-        for sphere in (m for m in array.markers if m.ns == 'A/cone'):
+        spheres = [m for m in array.markers if m.ns == 'A/cone']
+        assert len(spheres) == 10 * len(lines)  # one every 0.5 s of each 5 s trajectory
+        for sphere in spheres:
             k, j = divmod(sphere.id, 100)
             assert sphere.scale.x == pytest.approx(
                 2.0 * uncertainty_radius(0.1 * (j + 1), 0.425, 1.19))

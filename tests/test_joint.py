@@ -264,16 +264,16 @@ def test_a_late_lossy_link(seed):
 
 
 def test_a_very_late_very_lossy_link():
-    """four_aircraft at 0.5 s and 30 % loss: kept on two seeds of three, never below MASD.
+    """four_aircraft at 0.5 s and 30 % loss keeps the safe distance on three seeds.
 
-    At ee20d1e all three seeds keep 69.9 m (the paper's agents, seed 1: 34.7 m); before the
-    recovery check took committed aircraft's ways back, seed 2 came to 44.7 m.
+    Each seed's closest pair is a formation's two mates at their 70 m spacing: the two
+    formations pass further apart (the paper's agents, seed 1: 34.7 m). Before the recovery
+    check took committed aircraft's ways back, seed 2 came to 44.7 m.
     """
     scenario = load_scenario(scenarios_dir() / 'four_aircraft.yaml', config_dir())
     distances = [closest(fly(scenario, latency=0.5, loss=0.3, seed=seed)[1])
                  for seed in (1, 2, 3)]
-    assert sum(d >= scenario.safe_distance for d in distances) >= 2
-    assert min(distances) >= 40.0  # MASD of 19.2 m + two 10.4 m spans
+    assert min(distances) >= scenario.safe_distance
 
 
 class _LiarAgent(JointAgent):

@@ -11,7 +11,7 @@ import shutil
 import pytest
 
 from fwca_core import paths
-from fwca_core.airframe import ConfigError, Mismatch
+from fwca_core.airframe import airframe_path, ConfigError, load_airframe, Mismatch
 from fwca_core.scenario import (
     AircraftSpec,
     DatalinkConfig,
@@ -466,8 +466,12 @@ def test_safe_distances_and_dsd():
         scenario = shipped(name)
         expected = (42.0, 1.2) if name == 'eight_aircraft' else (60.0, 19.2)
         assert (scenario.safe_distance, scenario.dsd) == expected
-        # DSD = safe distance - 2 spans - 2 x 10 m of position lag (ALGORITHM.md).
-        assert scenario.dsd == pytest.approx(scenario.safe_distance - 40.8)
+        # DSD = safe distance - 2 spans - 2 x 10 m of position lag (ALGORITHM.md), with the
+        # span of the scenario's airframe as its file says it.
+        spans = {load_airframe(airframe_path(paths.config_dir(), a.type)).wing_span
+                 for a in scenario.aircraft}
+        assert len(spans) == 1
+        assert scenario.dsd == pytest.approx(scenario.safe_distance - 2.0 * spans.pop() - 20.0)
 
 
 def test_rear_end_matches_table_3():

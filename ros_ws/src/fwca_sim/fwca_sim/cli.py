@@ -552,8 +552,9 @@ def command_test(options):
     print('fwca: mypy (the core, mypy.ini)', flush=True)
     types = subprocess.call([sys.executable, '-m', 'mypy', '--config-file', 'mypy.ini'], cwd=root)
     print('fwca: pytest', flush=True)
-    tests = subprocess.call([sys.executable, '-m', 'pytest', 'tests'] + options.pytest_args,
-                            cwd=root)
+    # -rs: a skipped test (the two-host test where namespaces cannot be made) says why
+    tests = subprocess.call([sys.executable, '-m', 'pytest', '-rs', 'tests']
+                            + options.pytest_args, cwd=root)
     return lint or types or tests
 
 
