@@ -336,8 +336,8 @@ def test_activation_exactly_when_pmr_crosses_the_threshold(lag_allowance):
     """The preferred maneuver is activated at the first check where PMR < MASD (+ allowance).
 
     B is stationary at the origin; A's preferred trajectory passes it at a miss distance that
-    shrinks by 2 m per check: PMR = miss - UD(dt at CPA) - 0 (a non-cooperative B is a point
-    whose cone grows with its own extrapolation too).
+    shrinks by 2 m per check: PMR = miss - 2 UD(dt at CPA) (eq. 10: a non-cooperative B is a
+    point whose cone grows with its own extrapolation as A's does), checked by hand too.
     """
     agent = make_agent(lag_allowance)
     masd = 19.2 + 2 * 10.4
@@ -356,6 +356,10 @@ def test_activation_exactly_when_pmr_crosses_the_threshold(lag_allowance):
         agent.choice.preferred = 'roll_pull_0'
         agent.update_tracks(now, ['B'], np.zeros((1, 3)), np.zeros((1, 3)), [False], [10.4])
         pmr = agent.predicted_minimum_ranges(own, now)['B'][0]
+        # by hand: the samples 0.1 ... 5 s ahead, both cones subtracted (eq. 10, 11)
+        ahead = 0.1 * np.arange(1, 51)
+        cone = 0.425 * ahead ** 2 + 1.19 * ahead
+        assert pmr == pytest.approx(np.min(np.hypot(miss, 80.0 * ahead - 160.0) - 2 * cone))
         command = agent.activate(now, plan=None)
         if command is not None:
             activated_at = (check, pmr)
