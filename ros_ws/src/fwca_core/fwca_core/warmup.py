@@ -17,7 +17,16 @@ from . import dynamics as dyn
 from .evaluation import _sample, common_grid, evaluate, MemberOptions, pad_matrix, worst_pads
 from .flight import AutopilotCommand, command_row, trim
 from .prediction import prediction_substeps
-from .strategies.joint import _descend, _first_intrusions, _intrusion, _pair_pads
+from .strategies.joint import (
+    _descend,
+    _first_intrusions,
+    _gap_to,
+    _intrusion,
+    _links,
+    _pair_pads,
+    _touching,
+    _upper_pairs,
+)
 from .wind import _run_filters
 
 
@@ -50,8 +59,14 @@ def warm_up(params: NDArray[np.float64], prediction_step: float | None = None) -
         _pair_pads(options, np.array([2, 2], dtype=np.int64), np.zeros(2), layout, False,
                    0.425, 1.19, 0.1, 3)
     _first_intrusions(options, np.zeros(2), pairs, np.array([60.0]), 0.425, 1.19, 0.1, 3)
+    thresholds = np.full((2, 2), 60.0)
+    near, present = _links(options, np.array([2, 2], dtype=np.int64), np.zeros(2), thresholds,
+                           20.0, 5.0, 0.425, 1.19, 0.1, 3)
+    _upper_pairs(near | near.T)
+    _touching(np.array([0, 1], dtype=np.int64), present)
+    _gap_to(track[:1], 0.1, 0.0, 0.1, np.zeros(3))
     pads, pair_of = np.zeros((1, 2, 2)), np.array([[-1, 0], [-1, -1]], dtype=np.int64)
-    thresholds, near = np.full((2, 2), 60.0), ~np.eye(2, dtype=np.bool_)
+    near = ~np.eye(2, dtype=np.bool_)
     kinds, counts = np.zeros(2, dtype=np.int64), np.array([2, 2], dtype=np.int64)
     picks, clustered = np.zeros(2, dtype=np.int64), np.ones(2, dtype=np.bool_)
     _descend(pads, pair_of, thresholds, near, kinds, clustered, counts, np.array([1, 0]),
