@@ -8,7 +8,7 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 
-from fwca_msgs.msg import AircraftState, DatalinkMessage  # noqa: E402
+from fwca_msgs.msg import AircraftState, DatalinkMessage, Tick  # noqa: E402
 import numpy as np  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
@@ -99,11 +99,29 @@ def test_own_state_without_the_onboard_arrays_is_ignored(node):
     plain = AircraftState(id='A')
     node._on_state(plain)
     assert node.own_states == {}
-    onboard = AircraftState(id='A', tick=10, dynamics_state=[0.0] * dyn.STATE_SIZE,
-                            command=[0.0] * dyn.COMMAND_SIZE, plan=[0.0] * dyn.COMMAND_SIZE,
-                            gust=[0.0] * 3)
-    node._on_state(onboard)
+    node._on_state(_onboard_state(10))
     assert list(node.own_states) == [10]
+
+
+def _onboard_state(tick):
+    return AircraftState(id='A', tick=tick, dynamics_state=[0.0] * dyn.STATE_SIZE,
+                         command=[0.0] * dyn.COMMAND_SIZE, plan=[0.0] * dyn.COMMAND_SIZE,
+                         gust=[0.0] * 3)
+
+
+def test_a_tick_heard_after_its_state_went_out_is_passed_over(node):
+    """A process that hears Tick 10 but not its state (sent before it listened) works on 12.
+
+    Without the rule it would wait for state 10 for the rest of the run: a restarted agent's
+    realtime stall. A tick whose state may still come (none later is here) is waited for.
+    """
+    node.pending.append(Tick(tick=10))
+    assert node.ready() is None  # no state yet at all: state 10 may still come
+    assert node.pending and node.ticks_passed_over == 0
+    node._on_state(_onboard_state(12))
+    node.pending.append(Tick(tick=12))
+    assert int(node.ready().tick) == 12
+    assert node.ticks_passed_over == 1 and not node.pending
 
 
 def test_a_maneuver_command_carries_its_flight_path_limit_and_a_bad_one_is_refused():

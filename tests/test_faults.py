@@ -122,7 +122,9 @@ def test_others_know_a_restarting_agent_by_surveillance_until_they_hear_it(tmp_p
         log = (out / f'agent_{agent}.log').read_text()
         silent = re.search(r'C is silent: non-cooperative from t = ([0-9.]+) s', log)
         heard = re.search(r'C is heard again: cooperative from t = ([0-9.]+) s', log)
-        assert silent and heard, (log[-800:], stderr[-800:],
-                                  restarted.read_text()[-800:] if restarted.exists() else None)
+        if not (silent and heard):  # pytest.fail: an assert's message would be cut short
+            pytest.fail(f'agent {agent} log ends:\n{log[-800:]}\nthe run printed:\n'
+                        f'{stderr[-800:]}\nthe restarted agent_C.1 log ends:\n'
+                        + (restarted.read_text()[-1500:] if restarted.exists() else 'none'))
         assert float(silent.group(1)) < float(heard.group(1))
         assert 'C restarted: its epoch 1 begins' in log

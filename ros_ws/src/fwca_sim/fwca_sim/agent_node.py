@@ -191,6 +191,9 @@ class AgentNode(Node):
         self.last_heard = {}  # sender -> simulated s of the last message accepted from it
         self.silent = set()  # senders counted as non-cooperative while they are silent
         self.last_tick = -1  # the last tick worked on (a re-announced tick is not redone)
+        self.ticks_heard = 0
+        self.states_heard = 0  # own states with the onboard arrays
+        self.ticks_passed_over = 0  # ticks heard whose own state came before this process did
         self.transport_lost = 0  # messages the world says were sent that never arrived
         self.debug_losses = 0  # what debug_transport_loss_every made the transport lose
         self.books_closed = False
@@ -212,7 +215,7 @@ class AgentNode(Node):
         self.receipts_pub = self._own_publisher(String, topics.DELIVERIES)
         self.markers_pub = self._own_publisher(MarkerArray, topics.MARKERS)
         self.deadline_pub = self._own_publisher(MissedDeadline, topics.DEADLINE_MISSED)
-        self.create_subscription(Tick, topics.shared(self, topics.TICK), self.pending.append,
+        self.create_subscription(Tick, topics.shared(self, topics.TICK), self._on_tick,
                                  topics.TICK.qos)
         self.create_subscription(AircraftState, topics.own(topics.STATE), self._on_state,
                                  topics.STATE.qos)
@@ -294,9 +297,14 @@ class AgentNode(Node):
             name: dataclasses.replace(own, **self._declare_fields(own, f'{name}.'))}
         return dataclasses.replace(loaded, **values)
 
+    def _on_tick(self, msg):
+        self.ticks_heard += 1
+        self.pending.append(msg)
+
     def _on_state(self, msg):
         """Keep the own aircraft's onboard state of each instant agents have work."""
         if len(msg.dynamics_state) or len(msg.command) or len(msg.plan):
+            self.states_heard += 1
             self.own_states[int(msg.tick)] = msg
 
     # ---- datalink in -------------------------------------------------------------------------
@@ -448,6 +456,15 @@ class AgentNode(Node):
         """
         while self.pending and int(self.pending[0].tick) <= self.last_tick:
             self.pending.pop(0)  # the world announced it again (it waited for a restart)
+        # The world publishes each instant's state before its Tick, in order on one reliable
+        # topic: once a later state is here, this tick's is gone for good. A process started
+        # mid-run (a restart, in realtime) can match the Tick topic before its state topic and
+        # hear a Tick whose state went out before it was listening; waiting for it would stall
+        # the agent for the rest of the run.
+        while (self.pending and self.own_states and int(self.pending[0].tick) not in
+               self.own_states and max(self.own_states) > int(self.pending[0].tick)):
+            self.pending.pop(0)
+            self.ticks_passed_over += 1
         if not self.pending:
             return None
         tick = self.pending[0]
@@ -625,15 +642,19 @@ class AgentNode(Node):
 
         Every agent's datalink publisher is matched with every agent (and the recorder), the
         commands with the world (and the recorder), the logs with the recorder: a message
-        published before discovery has matched its subscribers would be lost.
+        published before discovery has matched its subscribers would be lost. The world's Tick
+        and own-state publishers are known, so a process started mid-run says which it lacks.
         """
         return not self.unmatched()
 
     def unmatched(self):
         """Return what datalink_ready still waits for: one 'what: have of needed' each."""
         recorder = self.expected_recorders
+        own_state = f"{self.get_namespace().rstrip('/')}/{topics.own(topics.STATE)}"
         needs = [('datalink publishers', self.count_publishers(
                      topics.shared(self, topics.DATALINK)), self.peers),
+                 ('tick publishers', self.count_publishers(topics.shared(self, topics.TICK)), 1),
+                 ('own state publishers', self.count_publishers(own_state), 1),
                  ('datalink subscribers', self.datalink_pub.get_subscription_count(),
                   self.peers + recorder),
                  ('command subscribers', self.command_pub.get_subscription_count(),
@@ -694,7 +715,9 @@ def run_agents(nodes, executor):
             f'{node.slowest[1]}: {node.slowest[0] * 1e3:.1f} ms ({node.slowest[2]}); the '
             f'transport lost {node.transport_lost} datalink messages'
             + (f' (the test hook made it lose {node.debug_losses})'
-               if node.debug_lose_every else ''))
+               if node.debug_lose_every else '')
+            + f'; heard {node.ticks_heard} ticks and {node.states_heard} own states, '
+            f'{node.ticks_passed_over} ticks passed over (heard after their state)')
     spin_for(executor, FINAL_DRAIN_S)
 
 
