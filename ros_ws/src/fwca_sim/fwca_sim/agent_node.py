@@ -650,11 +650,10 @@ class AgentNode(Node):
     def unmatched(self):
         """Return what datalink_ready still waits for: one 'what: have of needed' each."""
         recorder = self.expected_recorders
-        own_state = f"{self.get_namespace().rstrip('/')}/{topics.own(topics.STATE)}"
         needs = [('datalink publishers', self.count_publishers(
                      topics.shared(self, topics.DATALINK)), self.peers),
                  ('tick publishers', self.count_publishers(topics.shared(self, topics.TICK)), 1),
-                 ('own state publishers', self.count_publishers(own_state), 1),
+                 ('own state publishers', self.count_publishers(topics.own(topics.STATE)), 1),
                  ('datalink subscribers', self.datalink_pub.get_subscription_count(),
                   self.peers + recorder),
                  ('command subscribers', self.command_pub.get_subscription_count(),
