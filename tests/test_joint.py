@@ -15,6 +15,7 @@ from fwca_core.engine import Engine
 from fwca_core.flight import AutopilotCommand
 from fwca_core.paths import config_dir, project_root, scenarios_dir
 from fwca_core.prediction import maneuver_request, predict, predict_with_lead, present_motion
+from fwca_core.runfiles import write_decisions
 from fwca_core.scenario import load_scenario
 from fwca_core.strategies import REGISTRY, strategy_names
 from fwca_core.strategies.joint import (
@@ -338,6 +339,12 @@ def test_a_liar_is_caught_and_treated_as_non_cooperative(tmp_path, monkeypatch, 
     assert caught and {d['aircraft'] for d in caught} == {'B'}
     assert engine.agents['A'].liars_caught == 1
     assert closest(result) >= scenario.safe_distance
+    # decisions.jsonl keeps the entry's kind (once every decision was written as an evaluation).
+    write_decisions(result, tmp_path / 'decisions.jsonl')
+    written = [json.loads(line) for line in (tmp_path / 'decisions.jsonl').open()]
+    assert [d for d in written if d.get('module') == 'liar' and d['kind'] == 'caught'] == \
+        [json.loads(json.dumps(d)) for d in caught]
+    assert [r['t'] for r in written] == sorted(r['t'] for r in written)
     # Honest, the same flight catches nobody.
     engine, _ = fly(scenario)
     assert all(agent.liars_caught == 0 for agent in engine.agent_list)

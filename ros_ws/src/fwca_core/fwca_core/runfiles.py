@@ -145,8 +145,12 @@ def write_recording(result: 'EngineResult', metadata: dict, path: str | os.PathL
 
 def write_decisions(result: 'EngineResult', path: str | os.PathLike) -> None:
     """Write every decision and event as JSON lines (decisions.jsonl), in time order."""
-    rows = [dict(d, kind='evaluation') for d in result.decisions] + list(result.events)
-    rows.sort(key=lambda r: (r['t'], r['id'], r['kind'] != 'evaluation'))
+    # A decision entry without a kind of its own is an evaluation; one with a kind (a joint
+    # liar entry: caught or cleared) keeps it. At one instant an aircraft's decisions come
+    # before its events.
+    rows = [(0, {'kind': 'evaluation', **d}) for d in result.decisions]
+    rows += [(1, e) for e in result.events]
+    rows.sort(key=lambda r: (r[1]['t'], r[1]['id'], r[0]))
     with open(path, 'w') as stream:
-        for row in rows:
+        for _, row in rows:
             stream.write(json.dumps(row, sort_keys=True) + '\n')
