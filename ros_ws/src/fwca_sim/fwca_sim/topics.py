@@ -53,7 +53,7 @@ class Topic:
 
 STRING = 'std_msgs/msg/String'
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock', LOSSLESS, 'graph')
-TF = Topic('/tf', 'tf2_msgs/msg/TFMessage', LOSSLESS, 'graph', recorded=False)
+TF = Topic('/tf', 'tf2_msgs/msg/TFMessage', LOSSLESS, 'graph')
 WORLD_STATUS = Topic('world/status', STRING, LOSSLESS, 'graph')
 WORLD_PROGRESS = Topic('world/progress', STRING, LOSSLESS, 'graph', recorded=False)
 TICK = Topic('world/tick', 'fwca_msgs/msg/Tick', LOSSLESS, 'graph')
@@ -64,7 +64,7 @@ DECISIONS = Topic(DECISIONS_TOPIC.lstrip('/'), STRING, LOSSLESS, 'graph')
 TRUTH = Topic('{id}/truth', 'nav_msgs/msg/Odometry', LOSSLESS, 'aircraft')
 STATE = Topic('{id}/state', 'fwca_msgs/msg/AircraftState', LOSSLESS, 'aircraft')
 COMMAND = Topic('{id}/command', 'fwca_msgs/msg/AircraftCommand', LOSSLESS, 'aircraft')
-PATH = Topic('{id}/path', 'nav_msgs/msg/Path', LOSSLESS, 'aircraft', recorded=False)
+PATH = Topic('{id}/path', 'nav_msgs/msg/Path', LOSSLESS, 'aircraft')
 DATALINK_STATS = Topic('{id}' + DATALINK_STATS_SUFFIX, STRING, LOSSLESS, 'agent')
 DELIVERIES = Topic('{id}/datalink/deliveries', STRING, LOSSLESS, 'agent')
 DEADLINE_MISSED = Topic('{id}/deadline_missed', 'fwca_msgs/msg/MissedDeadline', LOSSLESS,

@@ -177,7 +177,10 @@ class WorldNode(Node):
     def publishers_ready(self):
         """Return whether every recorded topic has the subscribers it should wait for."""
         needed = self.wait_subscribers
-        publishers = self.truth_pubs + self.state_pubs + [self.clock_pub, self.status_pub]
+        # the viewer topics too: left to the recorder's discovery, a CI run recorded only 9 of
+        # head_on's 13 Paths
+        publishers = (self.truth_pubs + self.state_pubs + self.path_pubs
+                      + [self.clock_pub, self.status_pub, self.tf_pub])
         if not all(p.get_subscription_count() >= needed for p in publishers):
             return False
         # every agent listens to the ticks and has its TickDone publisher matched
