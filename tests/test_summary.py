@@ -57,3 +57,18 @@ def test_incomplete_run_is_reported():
                             wall_time=1.0)
     assert summary['completed'] is False
     assert pairwise_minima(['A', 'B'], times, positions)[0]['min_distance'] == 500.0
+
+
+def test_a_packed_swarm_lists_every_pair_and_sums_up_none():
+    """46 aircraft all inside 3 safe distances: every pair listed, an empty block, no crash."""
+    from fwca_core.summary import listed_pairs
+    count = 46
+    times = np.array([0.0, 1.0])
+    start = np.stack([np.arange(count) * 2.0, np.zeros(count), np.full(count, 1000.0)], axis=1)
+    positions = np.stack([start, start + [10.0, 0.0, 0.0]])
+    pairs, beyond = listed_pairs([f'U{k}' for k in range(count)], times, positions, 100.0)
+    assert len(pairs) == count * (count - 1) // 2
+    assert min(p['min_distance'] for p in pairs) == pytest.approx(2.0)
+    assert beyond['count'] == 0 and beyond['min_distance_quantiles_m'] == {}
+    assert beyond['histogram']['counts'] == [0] * 20
+    assert len(beyond['histogram']['edges_m']) == 21

@@ -112,9 +112,11 @@ def listed_pairs(ids: Sequence[str], times: Floats, positions: Floats,
                 pairs.append({'a': ids[rows[p]], 'b': ids[cols[p]],
                               'min_distance': round(distance, 3), 't': round(t, 3)})
     rest = sampled[~listed]
-    edges = np.linspace(within, max(float(rest.max()), within + 1.0), BEYOND_BINS + 1)
+    # Every pair may be listed (a swarm packed inside 3 safe distances): none left to sum up.
+    top = float(rest.max()) if rest.size else within
+    edges = np.linspace(within, max(top, within + 1.0), BEYOND_BINS + 1)
     counts, _ = np.histogram(rest, bins=edges)
-    quantiles = np.quantile(rest, BEYOND_QUANTILES)
+    quantiles = np.quantile(rest, BEYOND_QUANTILES) if rest.size else []
     return pairs, {
         'count': int(len(rest)), 'within_m': round(within, 3),
         'min_distance_quantiles_m': {f'{q:g}': round(float(v), 3)
