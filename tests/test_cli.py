@@ -27,10 +27,15 @@ def test_report_of_a_missing_or_damaged_recording_is_one_line(tmp_path, capsys):
 
 @pytest.mark.parametrize('option, value, message', [
     ('--loss', '2', '--loss: must be in [0, 1], got 2.0'),
-    ('--jitter', '-0.1', '--jitter: must be >= 0 s, got -0.1'),
-    ('--latency', '-1', '--latency: must be >= 0 s, got -1.0'),
+    ('--jitter', '-0.1', '--jitter: must be a finite number >= 0 s, got -0.1'),
+    ('--latency', '-1', '--latency: must be a finite number >= 0 s, got -1.0'),
+    ('--latency', 'inf', '--latency: must be a finite number >= 0 s, got inf'),
+    ('--jitter', 'nan', '--jitter: must be a finite number >= 0 s, got nan'),
+    ('--seed', str(2 ** 63), f'--seed: must be in [0, {2 ** 63 - 1}], got {2 ** 63}'),
     ('--strategy', 'voodoo', "--strategy: unknown strategy 'voodoo'; known: "
      + ', '.join(strategy_names())),
+    ('--strategy', 'paper,joint', "--strategy: one strategy flies a scenario, got "
+     "'paper,joint'; known: " + ', '.join(strategy_names())),
 ])
 def test_sim_with_a_bad_override_creates_nothing(tmp_path, capsys, option, value, message):
     """A bad datalink override stops sim before its output folder exists."""

@@ -8,6 +8,7 @@ starts; no traceback.
 import argparse
 from datetime import datetime
 import json
+import math
 import os
 from pathlib import Path
 import shlex
@@ -281,25 +282,32 @@ def _summarise_partial(mcap_path, out):
         print(f'fwca: no usable recording: {error}', file=sys.stderr)
 
 
-def _strategy_problems(text):
-    """Return the problems of a --strategy value (None: the configured default)."""
+def _strategy_problems(text, several=False):
+    """Return the problems of a --strategy value (None: the configured default).
+
+    several: a comma-separated list (a campaign's arms); else one name (a flight).
+    """
     from fwca_core.strategies import strategy_names
     if text is None:
         return []
-    return [f'--strategy: unknown strategy {name!r}; known: {", ".join(strategy_names())}'
+    known = ", ".join(strategy_names())
+    if not several and ',' in text:
+        return [f'--strategy: one strategy flies a scenario, got {text!r}; known: {known}']
+    return [f'--strategy: unknown strategy {name!r}; known: {known}'
             for name in text.split(',') if name not in strategy_names()]
 
 
 def _check_overrides(options):
+    from fwca_core.scenario import MAX_SEED
     problems = []
-    if options.latency is not None and not options.latency >= 0.0:
-        problems.append(f'--latency: must be >= 0 s, got {options.latency}')
-    if options.jitter is not None and not options.jitter >= 0.0:
-        problems.append(f'--jitter: must be >= 0 s, got {options.jitter}')
+    if options.latency is not None and not 0.0 <= options.latency < math.inf:
+        problems.append(f'--latency: must be a finite number >= 0 s, got {options.latency}')
+    if options.jitter is not None and not 0.0 <= options.jitter < math.inf:
+        problems.append(f'--jitter: must be a finite number >= 0 s, got {options.jitter}')
     if options.loss is not None and not 0.0 <= options.loss <= 1.0:
         problems.append(f'--loss: must be in [0, 1], got {options.loss}')
-    if options.seed is not None and options.seed < 0:
-        problems.append(f'--seed: must be >= 0, got {options.seed}')
+    if options.seed is not None and not 0 <= options.seed <= MAX_SEED:
+        problems.append(f'--seed: must be in [0, {MAX_SEED}], got {options.seed}')
     if getattr(options, 'agents_per_process', 1) < 1:
         problems.append(f'--agents-per-process: must be >= 1, got {options.agents_per_process}')
     problems += _strategy_problems(options.strategy)
@@ -453,7 +461,7 @@ def command_campaign_run(options):
     if options.workers is not None and options.scheduler:
         problems.append('--workers: the workers of an existing cluster (--scheduler) are its '
                         'own; give one of the two')
-    problems += _strategy_problems(options.strategy)
+    problems += _strategy_problems(options.strategy, several=True)
     try:
         spec = load_spec(options.spec, config_dir(),
                          options.strategy.split(',') if options.strategy else None)
