@@ -290,7 +290,7 @@ def _strategy_problems(text, several=False):
     from fwca_core.strategies import strategy_names
     if text is None:
         return []
-    known = ", ".join(strategy_names())
+    known = ', '.join(strategy_names())
     if not several and ',' in text:
         return [f'--strategy: one strategy flies a scenario, got {text!r}; known: {known}']
     return [f'--strategy: unknown strategy {name!r}; known: {known}'
