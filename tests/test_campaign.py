@@ -364,6 +364,24 @@ def test_an_exported_encounter_flies_to_its_campaign_row(tmp_path):
     assert cli.main(['campaign', 'export', str(out), 'ring-999999']) == cli.EXIT_BAD_INPUT
 
 
+def test_a_listed_encounter_replays_with_its_own_strategy(tmp_path):
+    """The report's replay command names the row's strategy: it flies to the row."""
+    from fwca_core.campaign_report import replay_command, write_report
+    text = SMALL_SPEC.replace('encounters: 5', 'encounters: 2').replace(
+        'latency: [0.0, 0.2]', 'latency: [0.0]') + '  strategy: [paper]\n'
+    spec = load_spec(_write_spec(tmp_path, text), CONFIG)
+    out = tmp_path / 'out'
+    run_campaign(spec, out, CONFIG, workers=1)
+    worst = write_report(out)['worst'][0]
+    command = replay_command(out, worst)
+    export, sim = command.split(' && ')
+    assert sim.endswith('--strategy paper')
+    target = tmp_path / f'{worst["encounter"]}-c0.yaml'
+    assert cli.main(export.split()[1:-1] + [str(target)]) == 0
+    result = Engine(load_scenario(target, CONFIG), CONFIG, strategy='paper').run()
+    assert _closest(result) == worst['min_distance']
+
+
 # ---- statistics ---------------------------------------------------------------------------------
 def test_statistics_against_hand_computed_values():
     """Statistics against hand computed values."""

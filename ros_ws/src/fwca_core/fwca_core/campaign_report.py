@@ -351,8 +351,11 @@ def replay_command(out, worst):
     folder = Path(out).resolve()
     if folder.is_relative_to(project_root().resolve()):
         folder = folder.relative_to(project_root().resolve())
+    # An exported scenario carries no strategy (the scenario format has none): the row's goes
+    # on the command line.
+    strategy = f' --strategy {worst["strategy"]}' if worst.get('strategy') else ''
     return (f'tools/fwca campaign export {folder} {worst["encounter"]} --condition '
-            f'{worst["condition"]} --out {name}.yaml && tools/fwca sim {name}.yaml')
+            f'{worst["condition"]} --out {name}.yaml && tools/fwca sim {name}.yaml{strategy}')
 
 
 def write_report(out, title=None):
