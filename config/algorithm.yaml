@@ -55,7 +55,7 @@ maneuvers:
 
 world:
   integration_step: 0.01   # s, fixed step of the 6DOF integration (project choice: 100 Hz)
-  truth_rate: 50.0         # Hz, /<id>/truth publish rate; CONTRACT.md needs 10 Hz or faster
+  truth_rate: 50.0         # Hz, /<id>/truth publish rate; docs/formats.md needs 10 Hz or faster
 
 surveillance:              # what every agent knows of the others without the datalink
   neighbourhood_radius: 1500.0  # m: only aircraft this close are scored as threats. Two aircraft

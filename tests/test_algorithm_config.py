@@ -42,7 +42,7 @@ def test_shipped_config_loads_with_the_papers_values():
     assert config.dsd_m == 19.2
     assert config.max_participants == 3
     assert (config.integration_step_s, config.truth_rate_hz) == (0.01, 50.0)
-    assert config.truth_rate_hz >= 10.0  # CONTRACT.md
+    assert config.truth_rate_hz >= 10.0  # docs/formats.md: 10 Hz or faster
 
 
 def test_nine_maneuver_styles_of_table_1():

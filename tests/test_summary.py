@@ -29,7 +29,7 @@ def test_segment_minimum_of_receding_track_is_its_start():
 
 
 def test_summary_has_the_contract_fields_and_verdict():
-    """summary.json carries CONTRACT.md's keys; separation is judged on every pair."""
+    """summary.json carries docs/formats.md's keys; separation is judged on every pair."""
     ids = ['A', 'B', 'C']
     times = np.array([0.0, 1.0])
     positions = np.array([[[0, 0, 0], [100, 0, 0], [0, 59, 0]],

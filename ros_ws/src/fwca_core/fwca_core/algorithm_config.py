@@ -31,7 +31,7 @@ MANEUVERS_OFFERED = 3
 MAX_PARTICIPANTS_LIMIT = 6
 # The normal load a commanded maneuver may ask for, g: beyond it a value is surely a typo.
 LOAD_FACTOR_LIMIT = 10.0
-# CONTRACT.md: true states are recorded at 10 Hz or faster.
+# The recording format (docs/formats.md): true states are recorded at 10 Hz or faster.
 MIN_TRUTH_RATE_HZ = 10.0
 
 _LAYOUT = {
@@ -208,7 +208,7 @@ class _ConfigChecker(Checker):
         truth_rate = self.positive('world', 'truth_rate')
         if truth_rate is not None and truth_rate < MIN_TRUTH_RATE_HZ:
             self.report('world.truth_rate', f'must be >= {MIN_TRUTH_RATE_HZ:g} Hz '
-                                            f'(CONTRACT.md), got {truth_rate:g}')
+                                            f'(docs/formats.md), got {truth_rate:g}')
         if step is not None:
             # Nothing can run more often than the world advances.
             fastest = 1.0 / step

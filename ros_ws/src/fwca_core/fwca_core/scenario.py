@@ -1,4 +1,4 @@
-"""Scenario files: the strict loader for the YAML format of docs/CONTRACT.md.
+"""Scenario files: the strict loader for the YAML format of docs/formats.md.
 
 A scenario names the aircraft of one run, their initial states (ENU metres, degrees, m/s), the
 datalink's quality and the run's length and safe distance. Everything a user can get wrong is

@@ -1,4 +1,4 @@
-"""`tools/fwca`: the project's command line (CONTRACT.md, "Commands").
+"""`tools/fwca`: the project's command line (README.md, "The two commands" and "Other commands").
 
 tools/fwca has already set up the venv, built the workspace and set the environment; this module
 parses the subcommand and runs it. Bad input exits 2 with one line per problem, before any process
