@@ -1,7 +1,8 @@
 """Dense swarm encounters: a fixed, seeded generator of scenario documents of any size.
 
 `dense_swarm(count, seed)` returns a scenario document (the dict a scenario YAML file parses to,
-docs/formats.md) of `count` cooperative paper_uav aircraft whose density does not change with `count`,
+docs/formats.md) of `count` cooperative paper_uav aircraft whose density does not change with
+`count`,
 so the work per aircraft of a run stays the same while the swarm grows:
 
 - density: one aircraft per `spacing`^2 (default (300 m)^2) of horizontal area, all of them in
