@@ -342,6 +342,18 @@ def test_a_failing_flight_becomes_an_error_row_with_its_traceback(tmp_path):
     assert report['overall']['errors'] == 4 and report['overall']['encounters'] == 0
 
 
+def test_a_condition_listed_twice_is_refused(tmp_path, capsys):
+    """A value repeated on an axis would fly one condition twice and count it twice."""
+    spec = _write_spec(tmp_path, SMALL_SPEC.replace('latency: [0.0, 0.2]', 'latency: [0.0, 0.0]')
+                       + '  strategy: [joint, paper, joint]\n')
+    out = tmp_path / 'out'
+    assert cli.main(['campaign', 'run', str(spec), '--out', str(out)]) == cli.EXIT_BAD_INPUT
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines == [f'{spec}: conditions.latency[1]: 0 is listed twice',
+                     f"{spec}: conditions.strategy[2]: 'joint' is listed twice"]
+    assert not out.exists()
+
+
 def test_an_exported_encounter_flies_to_its_campaign_row(tmp_path):
     """An exported encounter flies to its campaign row."""
     spec_path = _write_spec(tmp_path, SMALL_SPEC)

@@ -156,6 +156,10 @@ class _SpecChecker(Checker):
             if number is not None and not low <= number <= high:
                 self.report(f'{field}[{i}]', f'must be in [{low:g}, {high:g}], got {number:g}')
                 number = None
+            if number is not None and number in out:
+                # A repeated cell would fly the same condition twice and count it twice.
+                self.report(f'{field}[{i}]', f'{number:g} is listed twice')
+                number = None
             out.append(number)
         return None if any(v is None for v in out) else tuple(out)
 
@@ -342,6 +346,9 @@ def _conditions(c, value, config_dir):
                 c.report(f'conditions.turbulence[{i}]', f'must be one of '
                                                          f'{", ".join(allowed)}, got {level!r}')
                 axes['turbulence'] = None
+            elif level in levels[:i]:
+                c.report(f'conditions.turbulence[{i}]', f'{level!r} is listed twice')
+                axes['turbulence'] = None
         if not levels:
             c.report('conditions.turbulence', 'must list at least one level')
             axes['turbulence'] = None
@@ -353,6 +360,8 @@ def _conditions(c, value, config_dir):
             if name not in STRATEGIES:
                 c.report(f'conditions.strategy[{i}]', f'unknown strategy {name!r}; available: '
                                                        f'{", ".join(STRATEGIES)}')
+            elif name in names[:i]:
+                c.report(f'conditions.strategy[{i}]', f'{name!r} is listed twice')
         axes['strategy'] = tuple(names) if names else None
         if not names:
             c.report('conditions.strategy', 'must list at least one strategy')
