@@ -284,6 +284,7 @@ def test_dataclasses_are_frozen():
     (valid(wind={'gusts': [{'t': 1, 'duration': 0}]}),
      'test.yaml: wind.gusts[0].duration: must be > 0, got 0'),
     (valid(wind={'gusts': [{'duration': 1}]}), 'test.yaml: wind.gusts[0].t: required key'),
+    (valid(duration=1e300), 'test.yaml: duration: must be at most 86400 s (a day), got 1e+300'),
     (valid(surveillance={'rate': 0}), 'test.yaml: surveillance.rate: must be > 0, got 0'),
     (valid(surveillance={'velocity_noise': -1}),
      'test.yaml: surveillance.velocity_noise: must be >= 0'),

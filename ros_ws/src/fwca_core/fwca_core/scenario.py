@@ -37,6 +37,7 @@ DEFAULT_AIRFRAME = 'paper_uav'
 ID_PATTERN = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 # The largest seed a ROS 2 int64 parameter can carry.
 MAX_SEED = 2 ** 63 - 1
+MAX_DURATION_S = 86400.0  # the longest flight a scenario may ask for: a day
 
 _TOP_REQUIRED = ('name', 'duration', 'safe_distance', 'aircraft')
 _TOP_OPTIONAL = ('description', 'dsd', 'datalink', 'surveillance', 'wind')
@@ -203,6 +204,11 @@ class _Checker(Checker):
         if 'duration' in doc:
             duration = self.at_least(self.number(doc['duration'], 'duration'), 'duration', 0.0,
                                      strict=True)
+            if duration is not None and duration > MAX_DURATION_S:
+                # a flight that would not end (1e300 s was accepted, and never finished)
+                self.report('duration', f'must be at most {MAX_DURATION_S:g} s (a day), got '
+                                        f'{duration:g}')
+                duration = None
         if 'safe_distance' in doc:
             safe_distance = self.at_least(self.number(doc['safe_distance'], 'safe_distance'),
                                           'safe_distance', 0.0, strict=True)

@@ -17,10 +17,11 @@ Beyond the paper (docs/algorithm.md, "The joint strategy", has the reasons):
   trajectories used are those of the same prediction instant as the others' latest messages,
   so that on a clean link every member computes the same decision.
 - **Delay and loss.** A message older than `delay_bound_s` is stale: its sender may be flying
-  any of its options (worst case), unless it committed less than `min_dwell` ago (it still
-  flies that). An aircraft never heard is assumed able to fly the own pool from its track. A
+  any of its options (worst case), unless it committed less than `min_dwell` ago (taken to
+  fly that). An aircraft never heard is assumed able to fly the own pool from its track. A
   committed aircraft is fixed in everyone's decision; when two commitments conflict, the lower
-  priority one switches (the ACAS X rule), so two aircraft never both reverse.
+  priority one switches (the ACAS X rule), so of two that hear each other one reverses (on a
+  stale picture both may).
 - **Everyone in range counts**: maneuvers, switches and recoveries are checked against every
   node in range, closing or not.
 - **Liars are caught**: a cooperative aircraft whose surveillance track leaves the cone of the
