@@ -277,6 +277,20 @@ def test_a_very_late_very_lossy_link():
     assert min(distances) >= scenario.safe_distance
 
 
+@pytest.mark.parametrize('name', ['rear_end', 'head_on', 'crossing'])
+def test_aircraft_that_hear_nothing_escape_on_their_own(name):
+    """With every message lost, each aircraft escapes on surveillance alone: kept.
+
+    In rear_end the faster aircraft may mirror any option of the slower one, so the worst of
+    the assumed options was the same for every option and neither maneuvered (0.0 m).
+    """
+    scenario = load_scenario(scenarios_dir() / f'{name}.yaml', config_dir())
+    engine, result = fly(scenario, loss=1.0, seed=1)
+    assert engine.datalink_counts()['delivered'] == 0
+    assert result.activations
+    assert closest(result) >= scenario.safe_distance
+
+
 class _LiarAgent(JointAgent):
     """Declares flying straight on (and no maneuver) while it flies a hard turn from t = 1 s.
 

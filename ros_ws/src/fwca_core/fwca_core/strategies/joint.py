@@ -83,7 +83,9 @@ SAID_KEPT = 30  # messages of each sender kept for the liar check (3 s at 10 Hz)
 # process imports this file, and scipy.stats costs half a second of start-up).
 NOISE_BOUND = math.sqrt(2.0 * float(gammaincinv(1.5, 0.999)))
 MEMBER, FIXED, OBSTACLE = 'member', 'fixed', 'obstacle'
-_MEMBER_KIND = 0  # a MEMBER node in the compiled descent's kinds (1: any other)
+_MEMBER_KIND = 0  # a MEMBER node in the compiled descent's kinds (1: any other but:)
+_ASSUMED_KIND = 2  # an OBSTACLE never heard (or silent too long): its options are assumed
+ASSUMED = 'assumed'  # the name of each assumed option
 
 
 @dataclass(frozen=True)
@@ -277,7 +279,11 @@ def _intrusion(i, pads, pair_of, thresholds, near, kinds, in_cluster, counts, as
     """Return (M_i,) m: node i's options' summed intrusion against every node near it.
 
     Against a cluster member at its assignment, another member at its present trajectory,
-    a fixed aircraft or an obstacle at the worst of its options. pads (P, M, M): the PAD of
+    a fixed aircraft or an obstacle at the worst of its options; against an obstacle whose
+    options are assumed (never heard) the worst plus its going on as now: the worst alone can
+    be the same for every option (flying the same way, it may mirror any maneuver) and would
+    leave the aircraft going on as now, where each of two aircraft that cannot hear each other
+    turning away from the other's present track opens the gap. pads (P, M, M): the PAD of
     the node pairs i < j that pair_of (n, n) indexes; the table of j < i is read transposed,
     each less thresholds[i, j] of i < j (the order a table was made in).
     """
@@ -296,6 +302,8 @@ def _intrusion(i, pads, pair_of, thresholds, near, kinds, in_cluster, counts, as
                 value = math.inf
                 for b in range(counts[j]):
                     value = min(value, (table[m, b] if i < j else table[b, m]) - threshold)
+                if kinds[j] == _ASSUMED_KIND:  # option 0: going on as now
+                    total[m] += max(0.0, threshold - (table[m, 0] if i < j else table[0, m]))
             total[m] += max(0.0, -value)
     return total
 
@@ -813,7 +821,7 @@ class JointAgent:
                 offsets = rotated_offsets(own_options, own.current[0], own_velocity,
                                           track.velocity)
                 options = straight + offsets
-                nodes.append(Node(other_id, OBSTACLE, options, ['assumed'] * len(options),
+                nodes.append(Node(other_id, OBSTACLE, options, [ASSUMED] * len(options),
                                   own.time, track.wing_span))
             else:
                 nodes.append(Node(other_id, OBSTACLE, straight, [CONTINUE], own.time,
@@ -849,7 +857,8 @@ class JointAgent:
         order = np.array(sorted(variables, key=lambda i: nodes[i].id, reverse=True),
                          dtype=np.int64)
         in_cluster = set(cluster)
-        kinds = np.array([_MEMBER_KIND if node.kind == MEMBER else 1 for node in nodes],
+        kinds = np.array([_MEMBER_KIND if node.kind == MEMBER else
+                          _ASSUMED_KIND if node.names[0] == ASSUMED else 1 for node in nodes],
                          dtype=np.int64)
         clustered = np.zeros(n, dtype=np.bool_)
         clustered[cluster] = True
