@@ -374,6 +374,25 @@ def test_replay_republishes_the_recording(graph_runs, tmp_path, graph_env):
         assert replayed[topic] == original[topic], topic
 
 
+def test_datalink_messages_are_recorded_without_fast_cdr_padding(graph_runs):
+    """Every /datalink sample is as long as its fields (4-aligned): rosbags reads it.
+
+    Fast CDR's unset padding to 8 bytes made 228 of 240 unreadable to rosbags.
+    """
+    from fwca_msgs.msg import DatalinkMessage
+    from rclpy.serialization import deserialize_message
+
+    from fwca_sim.convert import datalink_cdr_size
+    out, _ = graph_runs['head_on']
+    lengths = []
+    with open(out / 'run.mcap', 'rb') as stream:
+        for _, _, message in make_reader(stream).iter_messages(topics=['/datalink']):
+            decoded = deserialize_message(message.data, DatalinkMessage)
+            lengths.append((len(message.data), datalink_cdr_size(decoded)))
+    assert lengths and all(length == size for length, size in lengths)
+    assert any(size % 8 for _, size in lengths)  # the case that was padded
+
+
 def test_viewer_topics_show_the_cones_the_agents_predicted(graph_runs):
     """Markers: three trajectories per aircraft at the predicted points, cones of radius UD.
 

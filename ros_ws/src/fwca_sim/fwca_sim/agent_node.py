@@ -74,6 +74,7 @@ from fwca_core.world import aircraft_setup
 from . import topics
 from .convert import (
     command_message,
+    datalink_cdr_size,
     datalink_message,
     datalink_signature,
     MalformedMessageError,
@@ -585,7 +586,8 @@ class AgentNode(Node):
         for _, message in outgoing:
             if self.lies:
                 message = declared_elsewhere(message, np.array([0.0, LIE_OFFSET_M, 0.0]))
-            raw = serialize_message(datalink_message(message, self._stamp, self.epoch))
+            msg = datalink_message(message, self._stamp, self.epoch)
+            raw = serialize_message(msg)[:datalink_cdr_size(msg)]  # no Fast CDR padding
             self.datalink_pub.publish(raw if self.signer is None else
                                       sign_datalink(raw, self.signer))
             self.datalink_sent += 1

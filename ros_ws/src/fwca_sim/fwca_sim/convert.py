@@ -94,6 +94,57 @@ def datalink_message(message, stamp, epoch=0):
     return msg
 
 
+def datalink_cdr_size(msg):
+    """Return the bytes a DatalinkMessage takes in CDR: 4 of encapsulation, then its fields.
+
+    Fast CDR pads a serialized sample to 8 bytes and leaves the padding unset: rosbags, which
+    allows at most the 3 bytes of XTypes' final padding, then read 228 of 240 messages of a
+    recording as corrupt. The agent publishes the bytes up to this size (to 4 bytes).
+    """
+    offset = 0
+
+    def align(size):
+        nonlocal offset
+        offset += -offset % size
+
+    def string(text):
+        nonlocal offset
+        align(4)
+        offset += 4 + len(text.encode()) + 1
+
+    def doubles(count):
+        nonlocal offset
+        align(4)
+        offset += 4
+        if count:
+            align(8)
+            offset += 8 * count
+
+    align(4)
+    offset += 8  # header.stamp
+    string(msg.header.frame_id)
+    string(msg.sender)
+    align(8)
+    offset += 8 + 4  # sequence, epoch
+    align(8)
+    offset += 8 * 7  # position, velocity, wing_span
+    offset += KEY_ID_BYTES + SIGNATURE_BYTES
+    string(msg.tag)
+    string(msg.active)
+    align(4)
+    offset += 4
+    for name in msg.maneuvers:
+        string(name)
+    doubles(len(msg.positions))
+    doubles(len(msg.current))
+    doubles(len(msg.recovery))
+    string(msg.intent_format)
+    align(4)
+    offset += 4 + len(msg.intent)
+    align(4)
+    return 4 + offset
+
+
 def _string(data, offset):
     offset += -offset % 4
     (length,) = struct.unpack_from('<I', data, offset)
