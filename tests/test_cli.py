@@ -1,5 +1,7 @@
 """The command line's clean failures: exit 2, one line per problem, nothing created."""
 
+import json
+
 import pytest
 
 from fwca_core.strategies import strategy_names
@@ -76,3 +78,20 @@ def test_test_passes_pytest_arguments_in_their_order(monkeypatch, argv, passed):
     monkeypatch.setattr(cli, 'command_test', lambda options: seen.append(options.pytest_args))
     cli.main(argv)
     assert seen == [passed]
+
+
+def test_sim_takes_run_s_mode_and_paces_realtime_to_the_wall_clock(tmp_path):
+    """Sim --mode realtime flies the lockstep flight, a simulated second per wall second."""
+    scenario = tmp_path / 'short.yaml'
+    scenario.write_text(
+        'name: short\nduration: 2.0\nsafe_distance: 60\naircraft:\n'
+        '  - {id: A, type: paper_uav, position: [0, 0, 1000], heading: 0, speed: 60}\n'
+        '  - {id: B, type: paper_uav, position: [0, 900, 1000], heading: 180, speed: 60}\n')
+    summaries = {}
+    for mode in ('lockstep', 'realtime'):
+        out = tmp_path / mode
+        assert _exit_code(['sim', str(scenario), '--mode', mode, '--out', str(out)]) == 0
+        summaries[mode] = json.loads((out / 'summary.json').read_text())
+    assert summaries['realtime']['wall_time'] >= 2.0 - 0.05
+    assert summaries['realtime']['missed_deadlines'] == 0
+    assert summaries['realtime']['pairs'] == summaries['lockstep']['pairs']

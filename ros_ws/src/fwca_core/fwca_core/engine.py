@@ -181,7 +181,10 @@ class Engine:
 
     # ---- the run ----------------------------------------------------------------------------
     def run(self, progress: Callable[[float], Any] | None = None) -> EngineResult:
-        """Fly the whole scenario; return an EngineResult. `progress(t)` is called each second."""
+        """Fly the whole scenario; return an EngineResult.
+
+        `progress(t)` is called after each simulated second flown, t the simulated time, s.
+        """
         started = wallclock.monotonic()
         samples: dict[str, list] = {'t': [], 'p': [], 'v': [], 'q': [], 'w': [], 'b': []}
         full = self.record == 'full'
@@ -220,8 +223,8 @@ class Engine:
                         self.agent_list, self.agent_index)) if slot % self.viewer_stride == turn
                         and (sample := viewer_sample(agent, now, position[i]))]
             self.world.advance(1)
-            if progress is not None and tick % round(1.0 / self.world.step_size) == 0:
-                progress(now)
+            if progress is not None and (tick + 1) % round(1.0 / self.world.step_size) == 0:
+                progress(self.world.time)
         if self.agents:
             self.receivers.deliver(self.total_ticks - 1)  # what the counts of the last tick had
         events = sorted((e for a in self.agents.values() for e in a.events),

@@ -353,7 +353,12 @@ def command_sim(options):
                     strategy=options.strategy)
     print(f'fwca: simulating {scenario.name} in-process ({len(scenario.aircraft)} aircraft, '
           f'{scenario.duration} s) -> {out}', flush=True)
-    result = engine.run()
+    started = time.monotonic()
+
+    def pace(t):  # realtime: hold each simulated second to a wall-clock second
+        time.sleep(max(0.0, started + t - time.monotonic()))
+
+    result = engine.run(progress=pace if options.mode == 'realtime' else None)
     metadata = run_metadata(scenario, options)
     metadata.update(engine='in-process', seed=engine.seed, flight_wall_time=result.wall_time,
                     latency=engine.channel.config.latency, jitter=engine.channel.config.jitter,
@@ -648,6 +653,10 @@ def build_parser():
         description='World, agents and datalink channel in one process, on the same simulated '
         'timeline as the graph; writes run.mcap, summary.json and decisions.jsonl.')
     _scenario_options(sim)
+    sim.add_argument('--mode', choices=['lockstep', 'realtime'], default='lockstep',
+                     help='in-process both fly the same flight (the engine is what lockstep '
+                     'equals); realtime paces it to the wall clock, a second at a time, for '
+                     'a viewer (no deadline can be missed: missed_deadlines stays 0)')
     sim.set_defaults(handler=command_sim)
 
     report = commands.add_parser('report', help='recompute summary.json from a recording',
