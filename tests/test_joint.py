@@ -26,6 +26,7 @@ from fwca_core.strategies.joint import (
     first_intrusion,
     INTENT_FORMAT,
     JointAgent,
+    JointParameters,
     JointStrategy,
     rotated_offsets,
 )
@@ -240,6 +241,36 @@ def test_a_ring_of_six_flying_at_its_centre(tmp_path):
     scenario = _write(tmp_path, 'ring6', 42.0, ring, duration=12.0, dsd=1.2)
     _, result = fly(scenario)
     assert closest(result) >= scenario.safe_distance
+
+
+def test_nodes_and_clusters_stay_within_their_bounds(tmp_path, monkeypatch):
+    """A ring of twelve with max_nodes 6 and max_cluster 4: no decision holds more.
+
+    Every aircraft has the other eleven in range, so both bounds are reached.
+    """
+    monkeypatch.setattr(JointStrategy, 'Parameters', lambda: dataclasses.replace(
+        JointParameters(), max_nodes=6, max_cluster=4))
+    ring = []
+    for k in range(12):
+        bearing = 2 * math.pi * k / 12
+        east, north = 400 * math.sin(bearing), 400 * math.cos(bearing)
+        ring.append((f'R{k:02d}', (east, north, 3000.0, math.degrees(bearing + math.pi) % 360,
+                                   70)))
+    scenario = _write(tmp_path, 'ring12', 42.0, ring, duration=6.0, dsd=1.2)
+    sizes = []
+    decide = JointAgent.decide
+
+    def recorded(agent, now, ids):
+        decision = decide(agent, now, ids)
+        if decision is not None:
+            sizes.append((len(decision.nodes), len(decision.cluster), len(agent.in_range)))
+        return decision
+
+    monkeypatch.setattr(JointAgent, 'decide', recorded)
+    fly(scenario)
+    assert max(nodes for nodes, _, _ in sizes) == 6
+    assert max(cluster for _, cluster, _ in sizes) == 4
+    assert min(in_range for _, _, in_range in sizes) == 5  # the nearest five and itself
 
 
 def test_two_eight_ship_formations_head_on(tmp_path):
