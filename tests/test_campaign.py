@@ -342,6 +342,25 @@ def test_a_failing_flight_becomes_an_error_row_with_its_traceback(tmp_path):
     assert report['overall']['errors'] == 4 and report['overall']['encounters'] == 0
 
 
+def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch):
+    """--scheduler with nobody there: said at once, then a one-line error (not a traceback)."""
+    from io import StringIO
+
+    from fwca_core import campaign_runner
+    from fwca_core.errors import ConfigError
+    monkeypatch.setitem(campaign_runner.DASK_TIMEOUTS, 'distributed.comm.timeouts.connect',
+                        '1s')
+    spec = load_spec(_write_spec(tmp_path, SMALL_SPEC.replace('encounters: 5',
+                                                              'encounters: 1')), CONFIG)
+    stream = StringIO()
+    with pytest.raises(ConfigError) as raised:
+        run_campaign(spec, tmp_path / 'out', CONFIG, scheduler='tcp://127.0.0.1:1',
+                     progress_stream=stream)
+    assert 'connecting to the Dask scheduler at tcp://127.0.0.1:1' in stream.getvalue()
+    [problem] = raised.value.problems
+    assert problem.startswith('--scheduler tcp://127.0.0.1:1: no Dask scheduler answered')
+
+
 def test_a_condition_listed_twice_is_refused(tmp_path, capsys):
     """A value repeated on an axis would fly one condition twice and count it twice."""
     spec = _write_spec(tmp_path, SMALL_SPEC.replace('latency: [0.0, 0.2]', 'latency: [0.0, 0.0]')

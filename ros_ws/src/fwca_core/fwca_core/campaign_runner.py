@@ -249,12 +249,21 @@ DASK_TIMEOUTS = {'distributed.comm.timeouts.connect': '120s',
                  'distributed.comm.timeouts.tcp': '600s'}
 
 
-def _client(workers, scheduler):
+def _client(workers, scheduler, progress_stream, out):
     import dask
     from dask.distributed import Client, LocalCluster
     dask.config.set(DASK_TIMEOUTS)
     if scheduler:
-        return Client(scheduler), None
+        wait = DASK_TIMEOUTS['distributed.comm.timeouts.connect']
+        print(f'fwca: connecting to the Dask scheduler at {scheduler} (up to {wait})',
+              file=progress_stream, flush=True)
+        try:
+            return Client(scheduler), None
+        except (OSError, TimeoutError, ValueError) as error:
+            first = (str(error).splitlines() or [''])[0][:300]
+            raise CampaignError([f'--scheduler {scheduler}: no Dask scheduler answered '
+                                 f'({type(error).__name__}: {first}); {out} keeps what it '
+                                 f'held, and `--resume` goes on from it']) from None
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                            processes=True, dashboard_address=':0',
                            silence_logs=logging.ERROR)
@@ -298,7 +307,7 @@ def _run_locked(spec, out, config_dir, workers, scheduler, resume, progress_stre
     progress = _Progress(spec.unit_count, len(done), progress_stream)
     batches = _Batches(out)
     if units:
-        client, cluster = _client(workers, scheduler)
+        client, cluster = _client(workers, scheduler, progress_stream, out)
         finished = False
         try:
             with _stop_requests() as stop:
