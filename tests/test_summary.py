@@ -37,7 +37,9 @@ def test_summary_has_the_contract_fields_and_verdict():
     summary = build_summary('demo', 60.0, ids, times, positions, duration=1.0, wall_time=0.5)
     assert list(summary) == ['scenario', 'completed', 'sim_time', 'wall_time', 'safe_distance',
                              'aircraft', 'pairs', 'separation_kept', 'activations', 'datalink',
-                             'missed_deadlines']
+                             'missed_deadlines', 'lowest']
+    assert summary['lowest'] == {'aircraft': 'A', 'altitude_m': 0.0, 't': 0.0}
+    assert 'below 0 m' not in format_table(summary)
     assert summary['wall_time'] == 0.5 and summary['missed_deadlines'] == 0
     assert summary['completed'] is True
     assert summary['separation_kept'] is False  # A-C starts at 59 m
@@ -72,3 +74,15 @@ def test_a_packed_swarm_lists_every_pair_and_sums_up_none():
     assert beyond['count'] == 0 and beyond['min_distance_quantiles_m'] == {}
     assert beyond['histogram']['counts'] == [0] * 20
     assert len(beyond['histogram']['edges_m']) == 21
+
+
+def test_a_flight_below_the_ground_is_reported():
+    """The lowest sample of the run: which aircraft, how low, when; below 0 m a warning."""
+    times = np.array([0.0, 1.0, 2.0])
+    positions = np.array([[[0, 0, 20], [500, 0, 30]], [[50, 0, -4.5], [450, 0, 30]],
+                          [[100, 0, 3], [400, 0, 30]]], dtype=float)
+    summary = build_summary('low', 60.0, ['A', 'B'], times, positions, duration=2.0,
+                            wall_time=0.1)
+    assert summary['lowest'] == {'aircraft': 'A', 'altitude_m': -4.5, 't': 1.0}
+    assert format_table(summary).splitlines()[-1] == \
+        'warning: A flew below 0 m altitude (the ground): -4.5 m at t = 1.00 s'

@@ -158,12 +158,36 @@ def build_summary(scenario_name: str, safe_distance: float, ids: Sequence[str],
         'activations': list(activations),
         'datalink': dict(datalink or {'sent': 0, 'delivered': 0, 'dropped': 0}),
         'missed_deadlines': int(missed_deadlines),
+        **_lowest(ids, times, positions),
     }
     if authentication is not None:
         document['authentication'] = authentication
     if transport is not None:
         document['transport'] = transport
     return document
+
+
+def _lowest(ids, times, positions):
+    """Return {'lowest': the aircraft, its altitude m and the time of the run's lowest sample}.
+
+    The world has no terrain: 0 m is the ground a scenario's altitudes count from, and nothing
+    stops an aircraft below it, so the summary says how low the flight went.
+    """
+    positions = np.asarray(positions, dtype=float)
+    if not positions.size:
+        return {}
+    k, n = np.unravel_index(int(np.argmin(positions[:, :, 2])), positions.shape[:2])
+    return {'lowest': {'aircraft': ids[n], 'altitude_m': round(float(positions[k, n, 2]), 3),
+                       't': round(float(times[k]), 3)}}
+
+
+def _below_ground(summary):
+    """Return the warning line of a flight that went below 0 m, or []."""
+    lowest = summary.get('lowest')
+    if lowest is None or lowest['altitude_m'] >= 0.0:
+        return []
+    return [f"warning: {lowest['aircraft']} flew below 0 m altitude (the ground): "
+            f"{lowest['altitude_m']:.1f} m at t = {lowest['t']:.2f} s"]
 
 
 def write_summary(summary: dict, path: Path) -> None:
@@ -197,7 +221,7 @@ def format_table(summary: dict) -> str:
     closest = min(summary['pairs'], key=lambda p: p['min_distance'])
     lines.append(f"separation {verdict}; closest pair {closest['a']}-{closest['b']} "
                  f"{closest['min_distance']:.1f} m at t = {closest['t']:.2f} s")
-    return '\n'.join(lines)
+    return '\n'.join(lines + _below_ground(summary))
 
 
 def _closest_pairs_text(summary: dict) -> str:
@@ -212,9 +236,10 @@ def _closest_pairs_text(summary: dict) -> str:
               for p in pairs[:CLOSEST_SHOWN]]
     if not pairs:
         return '\n'.join(lines + [f"separation kept; no pair came within "
-                                  f"{summary['pairs_beyond']['within_m']} m"])
+                                  f"{summary['pairs_beyond']['within_m']} m"]
+                         + _below_ground(summary))
     verdict = 'kept' if summary['separation_kept'] else 'LOST'
     closest = pairs[0]
     lines.append(f"separation {verdict}; closest pair {closest['a']}-{closest['b']} "
                  f"{closest['min_distance']:.1f} m at t = {closest['t']:.2f} s")
-    return '\n'.join(lines)
+    return '\n'.join(lines + _below_ground(summary))
